@@ -6,7 +6,7 @@ Usage::
     python bench/run_bench.py [--quick] [--only NAME[,NAME]] [--json PATH] [--repeats N]
                               [--executor events|single] [--keep-tmp]
 
-Names: estimator_rate, estimator_latency, model_eval, contact_solve, replay_rate,
+Names: estimator_rate, estimator_cpu (attribution, info only), estimator_latency, model_eval, contact_solve, replay_rate,
 replay_memory, logger_rate.  Every figure is a median over ``--repeats`` (>= 5 unless
 ``--quick``) runs; baselines are measured interleaved with the thing they are compared with,
 so a noisy machine moves both.  Results go to ``--json`` (default
@@ -43,7 +43,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
-NAMES = ('estimator_rate', 'estimator_latency', 'model_eval', 'contact_solve', 'replay_rate',
+NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve', 'replay_rate',
          'replay_memory', 'logger_rate')
 
 START_NS = 1_700_000_000 * 1_000_000_000
@@ -413,32 +413,44 @@ def live_trial(kind, rate_hz, seconds, executor_kind='events', reliability='reli
         rig.close()
 
 
-def search_rate(kind, bracket, seconds, steps, executor_kind, reliability, depth, log_dir, trials):
-    """Highest passing rate: bisect (geometric) in ``bracket`` = (pass_lo, fail_hi)."""
-    lo, hi = bracket
-    best = None
-    for _ in range(steps):
-        r = (lo * hi) ** 0.5
-        t = live_trial(kind, r, seconds, executor_kind, reliability, depth, log_dir)
-        trials.append(dict(kind=kind, **t))
-        if t['ok']:
-            lo, best = r, r
+class Bisect:
+    """Highest passing rate by geometric bisection in ``bracket`` = (pass_lo, fail_hi):
+    :meth:`next_rate`, then :meth:`report` the trial's outcome, ``steps`` times."""
+
+    def __init__(self, bracket, steps):
+        self.lo, self.hi = bracket
+        self.left = steps
+        self.best = None
+
+    def next_rate(self) -> float:
+        return (self.lo * self.hi) ** 0.5
+
+    def report(self, rate: float, ok: bool) -> None:
+        self.left -= 1
+        if ok:
+            self.lo, self.best = rate, rate
         else:
-            hi = r
-    return best if best is not None else float('nan'), (lo, hi)
+            self.hi = rate
+
+    @property
+    def result(self) -> float:
+        return self.best if self.best is not None else float('nan')
 
 
-def coarse_bracket(kind, seconds, executor_kind, reliability, depth, log_dir, trials,
-                   start=500.0, factor=2.0, cap=64000.0):
-    r, last_ok = start, None
-    while r <= cap:
-        t = live_trial(kind, r, seconds, executor_kind, reliability, depth, log_dir)
-        trials.append(dict(kind=kind, phase='coarse', **t))
-        if not t['ok']:
-            return (last_ok or r / factor, r)
-        last_ok = r
-        r *= factor
-    return (last_ok, cap * factor)
+def search_rates(kinds, bracket, seconds, steps, executor_kind, reliability, depth, log_dir,
+                 trials):
+    """One :class:`Bisect` per kind, their trials interleaved step by step (kind A's step k,
+    then kind B's step k, ...), so a slow spell of the shared machine lands on both searches
+    instead of on whichever happened to run then.  Returns ``{kind: highest passing rate}``."""
+    bis = {k: Bisect(bracket, steps) for k in kinds}
+    for step in range(steps):
+        for kind in kinds:
+            b = bis[kind]
+            r = b.next_rate()
+            t = live_trial(kind, r, seconds, executor_kind, reliability, depth, log_dir)
+            trials.append(dict(kind=kind, step=step, **t))
+            b.report(r, t['ok'])
+    return {k: b.result for k, b in bis.items()}
 
 
 def bench_estimator_rate(cfg):
@@ -451,9 +463,10 @@ def bench_estimator_rate(cfg):
     kw = dict(executor_kind=cfg.executor, reliability=cfg.reliability, depth=cfg.depth)
     est, rel, ratios = [], [], []
     for rep in range(cfg.repeats):
-        r_rel, _ = search_rate('relay', bracket, seconds, steps, log_dir=logd, trials=trials, **kw)
-        r_est, _ = search_rate('estimator', bracket, seconds, steps, log_dir=logd, trials=trials,
-                               **kw)
+        # interleaved trial by trial; who goes first alternates between repeats
+        kinds = ('relay', 'estimator') if rep % 2 == 0 else ('estimator', 'relay')
+        got = search_rates(kinds, bracket, seconds, steps, log_dir=logd, trials=trials, **kw)
+        r_rel, r_est = got['relay'], got['estimator']
         shutil.rmtree(logd, ignore_errors=True)
         logd.mkdir(exist_ok=True)
         rel.append(r_rel)
@@ -464,13 +477,96 @@ def bench_estimator_rate(cfg):
     ratio = median(ratios)
     return [dict(name='estimator_rate', what='estimator: highest sustained input rate, 0 lost '
                  f'(per topic, x3 topics; executor {cfg.executor}, {cfg.reliability} depth {cfg.depth},'
-                 ' logging on)',
+                 ' logging on; relay and estimator trials interleaved)',
                  value=median(est), unit='Hz/topic', baseline=median(rel),
                  baseline_what='bare rclpy relay (subscribe raw, republish), same executor and QoS',
                  ratio=ratio, target='>= 0.8', passed=ratio >= 0.8,
                  samples=dict(estimator=est, relay=rel, ratios=ratios, trial_seconds=seconds,
                               bracket=bracket, steps=steps),
                  trials=trials)]
+
+
+# ---------------------------------------------------------------- where the time goes
+def _thread_ticks() -> dict:
+    """``{native thread id: utime + stime}`` in clock ticks, from /proc (Linux)."""
+    out = {}
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            with open(f'/proc/self/task/{tid}/stat') as f:
+                st = f.read()
+        except OSError:
+            continue
+        fields = st[st.rindex(')') + 2:].split()
+        out[int(tid)] = int(fields[11]) + int(fields[12])
+    return out
+
+
+def cpu_trial(kind, rate_hz, seconds, cfg, log_enabled=True):
+    """CPU time per input triple, by thread, at a rate the rig sustains (all in one process:
+    the source thread, the executor thread (node under test + sink), the node's MCAP writer
+    thread, the rmw/DDS threads)."""
+    rig = Rig(kind, cfg.executor, cfg.reliability, cfg.depth, log_dir=cfg.tmp / 'cpu_logs',
+              log_enabled=log_enabled)
+    try:
+        if not rig.wait_connected():
+            raise RuntimeError('no discovery')
+        names = {threading.main_thread().native_id: 'source', rig._thread.native_id: 'executor'}
+        w = getattr(rig.node, '_writer', None)
+        if w is not None and getattr(w, '_thread', None) is not None:
+            names[w._thread.native_id] = 'mcap_writer'
+        a = _thread_ticks()
+        src = Source(rig.pubs, rig.cdr, rate_hz, seconds)
+        src.run()
+        rig.wait_quiet((3 if kind == 'relay' else 1) * src.sent)
+        b = _thread_ticks()
+        us_per_tick = 1e6 / os.sysconf('SC_CLK_TCK')
+        per = {'source': 0.0, 'executor': 0.0, 'mcap_writer': 0.0, 'rmw': 0.0}
+        for tid, t in b.items():
+            per[names.get(tid, 'rmw')] += (t - a.get(tid, 0)) * us_per_tick / max(1, src.sent)
+        per['total'] = sum(per.values())
+        return dict(kind=kind, log_enabled=log_enabled, sent=src.sent,
+                    received=rig.received_inputs(), outputs=rig.sink_count, us_per_triple=per)
+    finally:
+        rig.close()
+
+
+def bench_estimator_cpu(cfg):
+    """Attribution for estimator_rate (info, no target): CPU microseconds per input triple, by
+    thread, for the relay, the estimator and the estimator with log_enabled false, interleaved,
+    at one rate both sustain.  Every figure that holds the GIL competes for the one core the
+    rig can use, so total CPU per triple is what bounds the sustained rate."""
+    rate = 3000.0
+    seconds = 2.0 if cfg.quick else 4.0
+    variants = (('relay', True), ('estimator', True), ('estimator', False))
+    runs = {v: [] for v in variants}
+    for rep in range(cfg.repeats):
+        for kind, log in variants:
+            r = cpu_trial(kind, rate, seconds, cfg, log_enabled=log)
+            runs[(kind, log)].append(r)
+        line = ', '.join(f'{k}{"" if log else " (no log)"} {runs[(k, log)][-1]["us_per_triple"]["total"]:.0f}'
+                         for k, log in variants)
+        print(f'    repeat {rep + 1}: CPU us per triple: {line}', flush=True)
+    med = {v: {part: median([r['us_per_triple'][part] for r in rs])
+               for part in ('total', 'executor', 'source', 'mcap_writer', 'rmw')}
+           for v, rs in runs.items()}
+    rel, est, nolog = med[variants[0]], med[variants[1]], med[variants[2]]
+
+    def parts(m):
+        return (f'executor {m["executor"]:.0f}, source {m["source"]:.0f}, writer '
+                f'{m["mcap_writer"]:.0f}, rmw {m["rmw"]:.0f}')
+    rows = []
+    for label, m in (('', est), ('[no logging]', nolog)):
+        rows.append(dict(
+            name='estimator_cpu' + label,
+            what=f'CPU us per input triple at {rate:g} Hz/topic (info: where estimator_rate\'s '
+                 f'time goes): estimator{"" if not label else " with log_enabled false"} '
+                 f'{parts(m)}; relay {parts(rel)}; ratio = relay / estimator',
+            value=m['total'], unit='us', baseline=rel['total'], ratio=rel['total'] / m['total'],
+            target='(info)', passed=True, info_only=True,
+            extra=dict(estimator=m, relay=rel, rate_hz=rate),
+            samples=None if label else {f'{k}{"" if log else "_no_log"}': runs[(k, log)]
+                                         for k, log in variants}))
+    return rows
 
 
 def _pct(xs, q):
@@ -868,6 +964,7 @@ BENCHES = {
     'logger_rate': bench_logger_rate,
     'estimator_latency': bench_estimator_latency,
     'estimator_rate': bench_estimator_rate,
+    'estimator_cpu': bench_estimator_cpu,
     'replay_rate': bench_replay_rate,
     'replay_memory': bench_replay_memory,
 }
