@@ -6,8 +6,8 @@ Usage::
     python bench/run_bench.py [--quick] [--only NAME[,NAME]] [--json PATH] [--repeats N]
                               [--executor events|single] [--keep-tmp]
 
-Names: estimator_rate, estimator_cpu (attribution, info only), estimator_latency, model_eval, contact_solve, replay_rate,
-replay_memory, logger_rate.  Every figure is a median over ``--repeats`` (>= 5 unless
+Names: estimator_rate, estimator_cpu (attribution, info only), estimator_latency, model_eval,
+contact_solve, replay_rate, replay_memory, logger_rate.  Every figure is a median over ``--repeats`` (>= 5 unless
 ``--quick``) runs; baselines are measured interleaved with the thing they are compared with,
 so a noisy machine moves both.  Results go to ``--json`` (default
 ``$TMPDIR/tire_traction_bench.json``), never into the repository; generated bags and logs
@@ -43,8 +43,8 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
-NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve', 'replay_rate',
-         'replay_memory', 'logger_rate')
+NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve',
+         'replay_rate', 'replay_memory', 'logger_rate')
 
 START_NS = 1_700_000_000 * 1_000_000_000
 OMEGA = 2.5                     # rad/s
@@ -309,6 +309,7 @@ class Rig:
             if st is not None:
                 st.append((raw[4:12], self._pcn()))
         out_type = self.node._pub_pnt.msg_type if kind == 'estimator' else None
+        self.outputs_per_triple = len(out_topics)   # what the sink counts per input triple
         for i, t in enumerate(out_topics):
             typ = out_type or c.types[('wheel', 'ground', 'force')[i]]
             sink.create_subscription(typ, t, on_out, out_qos, raw=True)
@@ -391,7 +392,7 @@ def live_trial(kind, rate_hz, seconds, executor_kind='events', reliability='reli
         src = Source(rig.pubs, rig.cdr, rate_hz, seconds)
         src.run()
         lag = 3 * src.sent - rig.received_inputs()
-        per_in = 3 if kind == 'relay' else 1
+        per_in = rig.outputs_per_triple
         rig.wait_quiet(per_in * src.sent)
         got_in = rig.received_inputs()
         got_out = rig.sink_count
@@ -517,7 +518,7 @@ def cpu_trial(kind, rate_hz, seconds, cfg, log_enabled=True):
         a = _thread_ticks()
         src = Source(rig.pubs, rig.cdr, rate_hz, seconds)
         src.run()
-        rig.wait_quiet((3 if kind == 'relay' else 1) * src.sent)
+        rig.wait_quiet(rig.outputs_per_triple * src.sent)
         b = _thread_ticks()
         us_per_tick = 1e6 / os.sysconf('SC_CLK_TCK')
         per = {'source': 0.0, 'executor': 0.0, 'mcap_writer': 0.0, 'rmw': 0.0}
@@ -543,8 +544,8 @@ def bench_estimator_cpu(cfg):
         for kind, log in variants:
             r = cpu_trial(kind, rate, seconds, cfg, log_enabled=log)
             runs[(kind, log)].append(r)
-        line = ', '.join(f'{k}{"" if log else " (no log)"} {runs[(k, log)][-1]["us_per_triple"]["total"]:.0f}'
-                         for k, log in variants)
+        line = ', '.join(f'{k}{"" if log else " (no log)"} '
+                         f'{runs[(k, log)][-1]["us_per_triple"]["total"]:.0f}' for k, log in variants)
         print(f'    repeat {rep + 1}: CPU us per triple: {line}', flush=True)
     med = {v: {part: median([r['us_per_triple'][part] for r in rs])
                for part in ('total', 'executor', 'source', 'mcap_writer', 'rmw')}

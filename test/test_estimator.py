@@ -122,6 +122,16 @@ def _model(**changes):
     return TractionModel.from_parameters(tparams.validate(p))
 
 
+def _first_prediction_is_the_models(rig):
+    """Send one wheel/ground pair (wheel 2.0 rad/s, ground 1.4 m/s) and check the first published
+    prediction is the default model's for that slip; returns the slip."""
+    rig.send(1_000_000_000, 2.0, 1.4)
+    rig.wait_outputs('predicted_net_traction', 1)
+    s = slip_ratio(2.0, 1.4, R)[0]
+    assert rig.got['predicted_net_traction'][0].wrench.force.x == _model().predict_one(s)[0]
+    return s
+
+
 def _type_name(cls):
     return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
 
@@ -213,10 +223,7 @@ def test_smoothing_window(ros, tmp_path):
 
 def test_live_parameter_change_valid_and_invalid(ros, tmp_path):
     rig = Rig(ros, tmp_path)
-    rig.send(1_000_000_000, 2.0, 1.4)
-    rig.wait_outputs('predicted_net_traction', 1)
-    s = slip_ratio(2.0, 1.4, R)[0]
-    assert rig.got['predicted_net_traction'][0].wrench.force.x == _model().predict_one(s)[0]
+    s = _first_prediction_is_the_models(rig)
 
     # valid: re-solved, used from the next message on (through the parameter service)
     from rcl_interfaces.srv import SetParameters
@@ -661,10 +668,7 @@ def test_joint_decoder_unusual_names_fall_back():
 def test_model_kind_live_change_to_brixius(ros, tmp_path):
     from tire_traction.baselines import BrixiusModel
     rig = Rig(ros, tmp_path)
-    rig.send(1_000_000_000, 2.0, 1.4)
-    rig.wait_outputs('predicted_net_traction', 1)
-    s = slip_ratio(2.0, 1.4, R)[0]
-    assert rig.got['predicted_net_traction'][0].wrench.force.x == _model().predict_one(s)[0]
+    s = _first_prediction_is_the_models(rig)
     r = rig.est.set_parameters([Parameter('model.kind', value='brixius')])[0]
     assert r.successful, r.reason
     rig.send(1_100_000_000, 2.0, 1.4)
