@@ -1,4 +1,4 @@
-# Everything from a fresh clone: `make test`, `make run`. The venv lives in .venv/
+# Everything from a fresh clone: `make test` (ruff, then pytest), `make run`. The venv lives in .venv/
 # (with a COLCON_IGNORE so colcon never crawls it) and is (re)installed only when
 # requirements.txt, setup.py or setup.cfg change.
 
@@ -17,7 +17,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: all venv test run bench soak clean
+.PHONY: all venv test lint run run-tractor bench soak clean
 
 all: test
 
@@ -34,17 +34,36 @@ $(STAMP): requirements.txt setup.py setup.cfg | $(VPY)
 	touch $@
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
 	@echo "ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) ROS_AUTOMATIC_DISCOVERY_RANGE=$(ROS_AUTOMATIC_DISCOVERY_RANGE)"
 	$(VPY) -m pytest -q test
 
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
 run: $(STAMP)
 	$(VENV)/bin/tire-traction demo
+
+# the synthetic MFWD tractor (bags/mfwd_tractor) into the node in tractor mode
+run-tractor: $(STAMP)
+	$(VENV)/bin/tire-traction demo --bag mfwd
 
 bench: $(STAMP)
 	$(VPY) bench/run_bench.py
 
 soak: $(STAMP)
 	$(VPY) bench/soak.py
+
+# Mutation testing, not in CI (an hour or more on 2 cores; docs/testing.md): cosmic-ray over
+# the modules of mutation/*.toml, each mutated in its own copy of the tree (the work tree is
+# never touched).  Results: build/mutation/$(MUTATION_LABEL)/summary.md.
+#   make mutation MUTATION_MODULES="slip core" MUTATION_ARGS="--rerun-survivors-of before"
+.PHONY: mutation
+MUTATION_LABEL   ?= latest
+MUTATION_MODULES ?=
+MUTATION_ARGS    ?=
+mutation: $(STAMP)
+	$(VPY) mutation/run.py --label $(MUTATION_LABEL) $(MUTATION_ARGS) $(MUTATION_MODULES)
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis *.egg-info

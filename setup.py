@@ -32,7 +32,9 @@ data_files = [
 ]
 for dest, pattern in (
     ('share/' + package_name + '/bags/plowing_u650', 'bags/plowing_u650/*'),
+    ('share/' + package_name + '/bags/mfwd_tractor', 'bags/mfwd_tractor/*'),
     ('share/' + package_name + '/config', 'config/*.yaml'),
+    ('share/' + package_name + '/launch', 'launch/*.launch.py'),
 ):
     files = _files(pattern)
     if files:
@@ -40,7 +42,7 @@ for dest, pattern in (
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(include=[package_name, package_name + '.*']),
     data_files=data_files,
     install_requires=[
@@ -48,6 +50,8 @@ setup(
         'numpy',
         'scipy',
         'mcap',
+        'mcap-ros2-support',
+        'zstandard',
         'rosbags',
         'pyyaml',
         'matplotlib',
@@ -63,10 +67,11 @@ setup(
     python_requires='>=3.10',
     entry_points={
         'console_scripts': [
-            'estimator = tire_traction.estimator:main',
-            'replay = tire_traction.replay:main',
-            'play = tire_traction.play:main',
-            'tire-traction = tire_traction.cli:main',
+            'estimator = tire_traction.estimator.main:main',
+            'replay = tire_traction.cli.replay:main',
+            'estimate = tire_traction.cli.estimate:main',
+            'play = tire_traction.cli.play:main',
+            'tire-traction = tire_traction.cli.main:main',
         ],
     },
 )

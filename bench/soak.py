@@ -17,10 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -63,9 +61,12 @@ def run_soak(seconds: float = 60.0, rate_hz: float = 1000.0, log_dir=None,
         lag = 3 * src.sent - rig.received_inputs()
         rig.wait_quiet(src.sent, timeout=10.0, settle=0.5)
         received = rig.received_inputs()
-        per_topic_rx = {i.topic: i.count for i in rig.node._in.values()}
+        core = rig.node.core
+        per_topic_rx = {core.input_stats(k).topic: core.input_stats(k).count
+                        for k in rb.INPUT_KEYS}
         predictions = rig.sink_count
-        writer_counts = dict(rig.node._writer.counts) if rig.node._writer is not None else {}
+        log_status = {k.key: k.value for st in rig.node.diagnostics().status
+                      if st.name.endswith(': logging') for k in st.values}
         log_error = rig.node.log_error
         bag = rig.node.log_path
         rss.append((src.elapsed, rb.rss_kb()))
@@ -78,10 +79,11 @@ def run_soak(seconds: float = 60.0, rate_hz: float = 1000.0, log_dir=None,
     mid = rss[1 + len(rss[1:]) // 2][1]
     out = dict(
         ok=(sent == received == logged and log_error is None),
-        seconds=seconds, rate_hz=rate_hz, achieved_rate_hz=src.sent / src.elapsed if src.elapsed else 0,
+        seconds=seconds, rate_hz=rate_hz,
+        achieved_rate_hz=src.sent / src.elapsed if src.elapsed else 0,
         sent=sent, received=received, logged=logged, predictions=predictions,
         expected_predictions=src.sent, per_topic_received=per_topic_rx, per_topic_logged=on_disk,
-        writer_counts=writer_counts, backlog_at_end=lag, log_error=log_error, log_path=bag,
+        log_status=log_status, backlog_at_end=lag, log_error=log_error, log_path=bag,
         rss_kb_before=rss[0][1], rss_kb_start=rss[1][1], rss_kb_middle=mid, rss_kb_end=rss[-1][1],
         rss_kb_peak=max(vals), rss_growth_middle_to_end_kb=rss[-1][1] - mid,
         rss_samples=[(round(t, 1), kb) for t, kb in rss],

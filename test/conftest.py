@@ -1,66 +1,20 @@
-"""Shared rclpy fixtures: one Context per test, isolated DDS domain, bounded spins.
+"""Shared fixtures: isolated DDS per test, one rclpy Context per test, bounded spins.
 
-Each test gets a random ROS_DOMAIN_ID and localhost-only discovery, set before
-``rclpy.init(context=...)`` (subprocesses inherit them through ``os.environ``). Nothing is
-spun without a timeout; teardown happens in ``finally``.
+Each test that touches ROS gets a random ROS_DOMAIN_ID and localhost-only discovery, set
+before ``rclpy.init(context=...)`` (subprocesses inherit them through ``os.environ``).
+rclpy is imported only by those fixtures: without rclpy the ROS-free tests still run and
+the ROS ones are skipped.
 """
 import os
 import random
-import time
 
 import pytest
-
-rclpy = pytest.importorskip('rclpy')
-
-
-class Ros:
-    """A Context with an executor and helpers to spin until a condition holds."""
-
-    def __init__(self, context, executor_kind='events'):
-        from tire_traction.estimator import make_executor
-        self.context = context
-        self.executor = make_executor(executor_kind, context=context)
-        self.nodes = []
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def node(self, name='test_node', **kwargs):
-        return self.add(rclpy.create_node(name, context=self.context, **kwargs))
-
-    def spin_until(self, cond, timeout=5.0, step=0.02):
-        """Spin until ``cond()`` is true; return its last value (False on timeout)."""
-        end = time.monotonic() + timeout
-        while True:
-            v = cond()
-            if v or time.monotonic() > end:
-                return v
-            self.executor.spin_once(timeout_sec=step)
-
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
-
-    def close(self):
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-        except Exception:
-            pass
-        for n in reversed(self.nodes):
-            try:
-                n.destroy_node()
-            except Exception:
-                pass
-        self.nodes = []
 
 
 @pytest.fixture
 def ros_env(monkeypatch):
     """Random domain id + localhost discovery in os.environ (also for subprocesses)."""
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(random.randint(1, 232)))
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     return dict(os.environ)
@@ -68,6 +22,7 @@ def ros_env(monkeypatch):
 
 @pytest.fixture
 def ros_context(ros_env):
+    rclpy = pytest.importorskip('rclpy')
     from rclpy.context import Context
     ctx = Context()
     rclpy.init(context=ctx)
@@ -79,6 +34,7 @@ def ros_context(ros_env):
 
 @pytest.fixture
 def ros(ros_context):
+    from helpers.ros import Ros
     r = Ros(ros_context)
     try:
         yield r

@@ -214,13 +214,12 @@ def test_ros2_run_estimator_answers_a_published_message(workspace, lookup, ros, 
     """`ros2 run tire_traction estimator` (the colcon-built script, found by the look-up)
     runs for real: it hears wheel and ground speed over DDS and publishes the slip."""
     import signal
-    import time
 
     from geometry_msgs.msg import TwistStamped, Vector3Stamped
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
 
-    from tire_traction.slip import slip_ratio
+    from tire_traction.analysis.slip import slip_ratio
 
     exe = lookup['found']['estimator'][0]
     env = dict(workspace['env'])
@@ -240,25 +239,34 @@ def test_ros2_run_estimator_answers_a_published_message(workspace, lookup, ros, 
                               and pg.get_subscription_count() >= 1
                               and node.count_publishers('/tire_traction_estimator/slip') >= 1,
                               RUN_TIMEOUT), 'the ros2-run estimator never appeared on DDS'
-        t0 = time.monotonic()
-        stamp = 0
-        while not got and time.monotonic() - t0 < 10.0:
-            stamp += 1
+        stamp = [0]
+
+        def publish():       # best effort (sensor data): a new pair until one is heard
+            stamp[0] += 1
             w = JointState(name=['wheel'], velocity=[2.0])
-            w.header.stamp.sec = stamp
+            w.header.stamp.sec = stamp[0]
             g = TwistStamped()
-            g.header.stamp.sec = stamp
+            g.header.stamp.sec = stamp[0]
             g.twist.linear.x = 1.4
             pw.publish(w)
             pg.publish(g)
-            ros.spin_for(0.1)
-        assert got, 'no slip published within 10 s'
+        publish()
+        assert ros.spin_until(lambda: got, 10.0, resend=publish, resend_every=0.1), \
+            'no slip published within 10 s'
         assert got[0].vector.x == pytest.approx(slip_ratio(2.0, 1.4, 0.79)[0])
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            out = proc.communicate(timeout=10)[0].decode(errors='replace')
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out = proc.communicate()[0].decode(errors='replace')
-    assert proc.returncode == 0, out
+        # the node is up (it answered over DDS, or the test has failed already): SIGINT,
+        # then a bounded wait; a process that died before the signal says so
+        if proc.poll() is not None:
+            rc, out = proc.returncode, '(exited before SIGINT)\n' + \
+                proc.communicate()[0].decode(errors='replace')
+        else:
+            proc.send_signal(signal.SIGINT)
+            try:
+                out = proc.communicate(timeout=30)[0].decode(errors='replace')
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                out = '(no exit 30 s after SIGINT: killed)\n' + \
+                    proc.communicate()[0].decode(errors='replace')
+            rc = proc.returncode
+    assert rc == 0, out

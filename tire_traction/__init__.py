@@ -5,4 +5,4 @@ slip, goodness of fit), rosbag2/MCAP I/O, and the ROS 2 estimator, replay and
 play entry points. See docs/ARCHITECTURE.md for the module map and contracts.
 """
 
-__version__ = '0.1.0'
+__version__ = '0.2.0'

@@ -1,25 +1,13 @@
-"""Bag I/O for tire_traction: rosbag2 / MCAP reading (``reader``) and writing (``writer``).
+"""Bag storage for tire_traction: rosbag2 / MCAP reading (:mod:`.reader`) and writing
+(:mod:`.writer`).  Storage only: topics, types, raw bytes, log times; no signal knowledge.
 
-Only the reader is imported here; ``tire_traction.bagio.writer`` is imported on demand.
+Only the reader and the errors are imported here; the writer is imported on demand.
 """
 
-from tire_traction.bagio.reader import (  # noqa: F401
-    BagError,
-    BagNotFound,
-    NotABag,
-    BagUnreadable,
-    EmptyBag,
-    TopicMissing,
-    TopicTypeMismatch,
-    TopicInfo,
-    RawMessage,
-    Sample,
-    BagReader,
-    open_bag,
-    read_signals,
-    SIGNAL_TYPES,
-    JOINT_STATE,
-    TWIST_STAMPED,
-    ODOMETRY,
-    WRENCH_STAMPED,
-)
+from .errors import (BagError, BagNotFound, BagUnreadable, EmptyBag, NotABag, TopicMissing,
+                     TopicTypeMismatch, UnsupportedCompression)
+from .reader import BagReader, RawMessage, TopicInfo, open_bag
+
+__all__ = ['BagError', 'BagNotFound', 'NotABag', 'BagUnreadable', 'UnsupportedCompression',
+           'EmptyBag', 'TopicMissing', 'TopicTypeMismatch', 'TopicInfo', 'RawMessage',
+           'BagReader', 'open_bag']

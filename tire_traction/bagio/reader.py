@@ -1,108 +1,85 @@
-"""Streaming reader for rosbag2 directories (mcap or sqlite3 storage) and bare ``.mcap`` files.
+"""Streaming reader for rosbag2 directories (mcap or sqlite3 storage) and bare ``.mcap`` /
+``.db3`` files, in log-time order.
 
 rosbags/mcap-like: small error classes, a context-manager reader, integer nanoseconds.
-Messages are decoded one at a time (``rosbags`` CDR deserialiser, Jazzy typestore); the bag is
-never loaded in memory (an MCAP chunk at a time, a sqlite3 row at a time).
+Storage only: topics, types as recorded, raw CDR bytes with their log times.  Decoding the
+signals is :mod:`tire_traction.signals`; reading a run is :mod:`tire_traction.analysis.runs`.
 
-Damaged input
--------------
-* A truncated MCAP (writer killed: no footer, no summary, maybe a half-written record) is read
-  sequentially with ``mcap``'s ``NonSeekingReader(...).iter_messages(log_time_order=False)``
-  up to the first damaged record; ``BagReader.warnings`` then says how many messages and bytes
-  were read. The topic list of such a file comes from a pre-scan of its readable part.
-* A missing ``metadata.yaml`` in a directory: the ``.mcap``/``.db3`` files in it are read, with
-  a warning. A ``metadata.yaml`` whose counts disagree with what was read: a warning.
+What the reader accepts (docs/replay.md, "What the reader accepts")
+--------------------------------------------------------------------
+* **Formats.** A rosbag2 directory (``metadata.yaml`` versions 1 to 9, Dashing to Kilted) with
+  MCAP or sqlite3 storage files, or one bare ``.mcap`` / ``.db3`` file (``.zstd`` too).  The
+  storage is told by each file's magic bytes, not by its name or by the metadata.
+* **Order.** Messages come in log-time order (equal log times: file order), as rosbag2 plays
+  them: an MCAP file's chunks are merged by log time (through the chunk index of its summary,
+  or, without a summary, through the chunk headers found by one pass over the file), opening
+  a chunk only when it may hold the next message, so memory holds the chunks that overlap in
+  time, never the file; a sqlite3 file is read ``ORDER BY timestamp, id`` (rosbag2's
+  ``timestamp_idx`` makes that an index walk; without the index sqlite sorts in its temporary
+  files, not in memory); several storage files are merged the same way by their first log
+  time.  Messages stored outside chunks (an unchunked MCAP) are read in file order; if their
+  log times go backwards a warning says how many.
+* **Split bags.** Every file ``metadata.yaml`` lists, plus every storage file in the directory
+  it does not list (with a warning); without ``metadata.yaml`` (recorder killed) every
+  storage file in the directory (with a warning).  Paths of metadata version 3 and older are
+  prefixed with the bag folder's name (rosbag2 resolves them from the parent folder); a path
+  that does not resolve is looked up by its file name in the bag directory.  An empty storage
+  file of a split bag (killed right after a split) is skipped with a warning.
+* **Compression.** rosbag2's ``compression_mode`` in any case (``FILE`` / ``MESSAGE`` as
+  rosbag2 writes it, ``file`` as rosbags does) with ``compression_format: zstd``:
+  a file-compressed storage file (``*.mcap.zstd``, ``*.db3.zstd``, recognised by its zstd
+  magic whatever the metadata says) is decompressed, streaming, to a temporary file
+  (``$TMPDIR``) removed by :meth:`BagReader.close`; a message-compressed message (its data
+  starts with the zstd magic, which CDR data never does) is decompressed as it is read;
+  :attr:`BagReader.compression` says which.  Another format or mode raises
+  :class:`~.errors.UnsupportedCompression` naming it.  MCAP chunk compression (zstd, lz4) is
+  the storage's own and always read.
+* **Damaged vs complete.** ``truncated`` is True only when a file is damaged: an MCAP without
+  its footer and closing magic (writer killed), a record cut by the end of the file or
+  unreadable, a chunk whose CRC or compression fails (that chunk is skipped, the rest read),
+  a sqlite3 file that fails mid-read, a zstd file cut short.  A complete MCAP without summary
+  (streaming writers, allowed by the MCAP spec) or with a summary but no Statistics record is
+  not truncated.  Damaged input is read up to the damage, with a warning saying what was read.
+* **Read-only.** sqlite3 files are opened ``mode=ro&immutable=1``: nothing (no ``-wal``,
+  ``-shm``, journal) is ever written next to the bag, and a read-only file system works, WAL
+  mode (rosbag2's ``resilient`` preset) included.  A non-empty ``-wal`` file left by a
+  recorder that did not close the database holds committed messages not yet in the main file:
+  the database and its log are then copied to a temporary directory and read there (warning).
+* **Errors** are :mod:`.errors` classes, one line naming the file, the cause and what to do;
+  each carries ``warnings`` (what the reader had noticed before failing).
 
 Example::
 
     with open_bag('bags/plowing_u650') as bag:
-        for s in read_signals(bag, '/wheel_speed', '/ground_speed', '/drawbar_force'):
-            ...   # Sample(signal='force', stamp_ns=..., log_time_ns=..., value=..., effort=nan)
+        for m in bag.messages(['/drawbar_force']):
+            ...   # RawMessage(topic, msgtype, log_time_ns, data), in log-time order
 """
 
-import math
+import heapq
+import re
+import shutil
 import sqlite3
+import struct
+import tempfile
+import weakref
 from dataclasses import dataclass
+from functools import partial
+from operator import attrgetter
 from pathlib import Path
-from typing import Dict, Iterable, Iterator, List, NamedTuple, Optional, Tuple
+from typing import Callable, Dict, Iterable, Iterator, List, NamedTuple, Optional
 
-__all__ = [
-    'BagError', 'BagNotFound', 'NotABag', 'BagUnreadable', 'EmptyBag', 'TopicMissing',
-    'TopicTypeMismatch', 'TopicInfo', 'RawMessage', 'Sample', 'BagReader', 'open_bag',
-    'read_signals', 'SIGNAL_TYPES', 'JOINT_STATE', 'TWIST_STAMPED', 'ODOMETRY',
-    'WRENCH_STAMPED',
-]
+from .errors import (BagError, BagNotFound, BagUnreadable, EmptyBag, NotABag, TopicMissing,
+                     TopicTypeMismatch, UnsupportedCompression, format_topics)
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
-ODOMETRY = 'nav_msgs/msg/Odometry'
-WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
-
-#: accepted message types per signal (see docs/ARCHITECTURE.md, "Signals")
-SIGNAL_TYPES = {
-    'wheel': (JOINT_STATE, TWIST_STAMPED),
-    'ground': (TWIST_STAMPED, ODOMETRY),
-    'force': (WRENCH_STAMPED,),
-}
+__all__ = ['TopicInfo', 'RawMessage', 'BagReader', 'open_bag']
 
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
 _SQLITE_MAGIC = b'SQLite format 3\x00'
-
-
-# ----------------------------------------------------------------------------- errors
-class BagError(Exception):
-    """Base class of every bag reading error."""
-
-
-class BagNotFound(BagError, FileNotFoundError):
-    """The path does not exist."""
-
-
-class NotABag(BagError):
-    """The path exists but is neither a rosbag2 directory, an MCAP nor a rosbag2 sqlite3 file."""
-
-
-class BagUnreadable(BagError):
-    """The bag is damaged beyond the first record or uses an unsupported encoding."""
-
-
-class EmptyBag(BagError):
-    """The bag (or a required topic in it) holds no messages."""
-
-
-def _fmt_topics(available: Dict[str, str]) -> str:
-    if not available:
-        return 'the bag has no topics'
-    return 'topics in the bag: ' + ', '.join(f'{t} ({ty})' for t, ty in sorted(available.items()))
-
-
-class TopicMissing(BagError, KeyError):
-    """A required topic is not in the bag."""
-
-    def __init__(self, topic: str, expected: Tuple[str, ...], available: Dict[str, str]):
-        self.topic = topic
-        self.expected = tuple(expected)
-        self.available = dict(available)
-        super().__init__(
-            f'topic {topic} not found in the bag (expected type {" or ".join(self.expected)}); '
-            f'{_fmt_topics(self.available)}')
-
-    def __str__(self):
-        return self.args[0]
-
-
-class TopicTypeMismatch(BagError, TypeError):
-    """A required topic is recorded with a type that is not accepted."""
-
-    def __init__(self, topic: str, expected: Tuple[str, ...], found: str,
-                 available: Dict[str, str]):
-        self.topic = topic
-        self.expected = tuple(expected)
-        self.found = found
-        self.available = dict(available)
-        super().__init__(
-            f'topic {topic} has type {found}, expected {" or ".join(self.expected)}; '
-            f'{_fmt_topics(self.available)}')
+_ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'
+_STORAGE_SUFFIXES = ('.mcap', '.db3')
+_COMPRESSED_SUFFIX = '.zstd'
+_RECORD_HEAD = struct.Struct('<BQ')         # MCAP record: opcode, length
+_LOG_TIME = attrgetter('log_time_ns')
 
 
 # ----------------------------------------------------------------------------- records
@@ -125,36 +102,60 @@ class RawMessage(NamedTuple):
     data: bytes
 
 
-class Sample(NamedTuple):
-    """One decoded signal sample.
+# ----------------------------------------------------------------------------- ordering
+def _merge(sources) -> Iterator[RawMessage]:
+    """The messages of several sources in log-time order.
 
-    signal: 'wheel', 'ground' or 'force'. stamp_ns: header stamp [ns] (log time when the
-    stamp is zero). value: wheel angular speed [rad/s] (JointState) or wheel-based speed
-    [m/s] (TwistStamped, ``kind='linear'``); ground speed [m/s]; drawbar force [N].
-    effort: axle torque [N·m] from JointState.effort, NaN when absent.
-    kind: 'angular' or 'linear' for wheel samples, '' otherwise.
+    ``sources``: ``(start_ns, rank, open)``; ``open()`` returns an iterable of RawMessage in
+    log-time order whose first log time is >= ``start_ns``.  A source is opened only when it
+    may hold the next message (its start is not after the oldest pending one), so memory holds
+    the sources that overlap in time.  Equal log times: the lower ``(start_ns, rank)`` first;
+    within a source, its own order.
     """
+    sources = sorted(sources, key=lambda s: (s[0], s[1]))
+    heap: list = []
+    i, n = 0, len(sources)
+    try:
+        while True:
+            while i < n and (not heap or sources[i][0] <= heap[0][0]):
+                _, rank, opener = sources[i]
+                i += 1
+                it = iter(opener())
+                m = next(it, None)
+                if m is not None:
+                    heapq.heappush(heap, (m.log_time_ns, rank, m, it))
+            if not heap:
+                return
+            if len(heap) == 1:
+                # one source open: straight through until the next one may start
+                t, rank, m, it = heap[0]
+                limit = sources[i][0] if i < n else None
+                while limit is None or t < limit:
+                    yield m
+                    m = next(it, None)
+                    if m is None:
+                        break
+                    t = m.log_time_ns
+                if m is None:
+                    heap.clear()
+                else:
+                    heap[0] = (t, rank, m, it)
+                continue
+            _, rank, m, it = heap[0]
+            yield m
+            m = next(it, None)
+            if m is None:
+                heapq.heappop(heap)
+            else:
+                heapq.heapreplace(heap, (m.log_time_ns, rank, m, it))
+    finally:
+        for entry in heap:
+            close = getattr(entry[3], 'close', None)
+            if close is not None:
+                close()
 
-    signal: str
-    stamp_ns: int
-    log_time_ns: int
-    value: float
-    effort: float = math.nan
-    kind: str = ''
 
-
-# ----------------------------------------------------------------------------- helpers
-_TYPESTORE = None
-
-
-def _typestore():
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
-
-
+# ----------------------------------------------------------------------------- metadata
 def _read_metadata(path: Path):
     """Parse metadata.yaml; return (info dict or None, warning or None)."""
     meta = path / 'metadata.yaml'
@@ -168,16 +169,34 @@ def _read_metadata(path: Path):
         for t in info.get('topics_with_message_count') or []:
             tm = t['topic_metadata']
             topics[tm['name']] = TopicInfo(tm['name'], tm['type'], int(t.get('message_count', 0)),
-                                           tm.get('serialization_format', 'cdr'))
+                                           tm.get('serialization_format', 'cdr') or 'cdr')
         return {
+            'version': int(info.get('version', 0) or 0),
             'storage': info.get('storage_identifier', ''),
-            'files': list(info.get('relative_file_paths') or []),
-            'count': int(info.get('message_count', 0)),
+            'files': [str(f) for f in info.get('relative_file_paths') or []],
+            'count': int(info.get('message_count', 0) or 0),
             'topics': topics,
-            'compression_mode': info.get('compression_mode', '') or '',
+            'compression_mode': str(info.get('compression_mode', '') or ''),
+            'compression_format': str(info.get('compression_format', '') or ''),
         }, None
     except Exception as exc:  # malformed metadata: read the storage files anyway
         return None, f'{meta}: unreadable ({exc}); reading the storage files found in it'
+
+
+def _natural_key(path: Path):
+    """``bag_2`` before ``bag_10``: digit runs compared as numbers."""
+    return [int(s) if s.isdigit() else s for s in re.split(r'(\d+)', path.name)]
+
+
+def _is_storage_name(name: str) -> bool:
+    if name.endswith(_COMPRESSED_SUFFIX):
+        name = name[:-len(_COMPRESSED_SUFFIX)]
+    return name.endswith(_STORAGE_SUFFIXES)
+
+
+def _uncompressed_name(path: Path) -> Path:
+    return path.with_name(path.name[:-len(_COMPRESSED_SUFFIX)]) \
+        if path.name.endswith(_COMPRESSED_SUFFIX) else path
 
 
 def _sniff(path: Path) -> str:
@@ -190,19 +209,359 @@ def _sniff(path: Path) -> str:
         return 'mcap'
     if head.startswith(_SQLITE_MAGIC):
         return 'sqlite3'
+    if head.startswith(_ZSTD_MAGIC):
+        return 'zstd'
     if not head:
         raise EmptyBag(f'{path}: file is empty')
-    raise NotABag(f'{path}: not an MCAP or rosbag2 sqlite3 file (unknown magic {head[:8]!r})')
+    raise NotABag(f'{path}: not an MCAP, rosbag2 sqlite3 or zstd-compressed storage file '
+                  f'(unknown magic {head[:8]!r})')
+
+
+# ----------------------------------------------------------------------------- MCAP
+class _ChunkRef(NamedTuple):
+    start: int              #: message_start_time [ns]
+    end: int                #: message_end_time [ns]
+    offset: int             #: of the chunk record in the file
+    ids: Optional[frozenset]  #: channel ids in the chunk (None: unknown)
+
+
+class _McapFile:
+    """One MCAP file: its channels, counts, chunks (from the summary's chunk index, or from
+    one pass over the file when it has no usable summary) and messages in log-time order."""
+
+    def __init__(self, path: Path, label: str, damage: Callable[[str], None],
+                 warn: Callable[[str], None]):
+        self.path = path
+        self.label = label
+        self._damage = damage
+        self._warn = warn
+        self.size = path.stat().st_size
+        self.channels: Dict[int, tuple] = {}      # id -> (topic, msgtype, encoding)
+        self.counts: Optional[Dict[int, int]] = None
+        self.chunks: List[_ChunkRef] = []
+        self.loose = False                        # messages outside chunks
+        self.end_offset = self.size               # nothing is read beyond (damage)
+        self.start_ns: Optional[int] = None
+        self.truncated = False
+        self.disordered = 0                       # loose messages read out of log-time order
+        self._schemas: Dict[int, str] = {}
+        with open(path, 'rb') as f:
+            summary = self._summary(f)
+            if summary is None:
+                self._scan(f)
+
+    # discovery ------------------------------------------------------------------------
+    def _summary(self, f):
+        """The summary when it tells everything needed (channels with their schemas, and the
+        chunk index or no chunks at all); None otherwise (then the file is scanned)."""
+        from mcap.reader import SeekingReader
+        if self.size < 2 * len(_MCAP_MAGIC):
+            return None
+        f.seek(-len(_MCAP_MAGIC), 2)
+        if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
+            return None                           # no closing magic: cut; the scan says where
+        try:
+            f.seek(0)
+            summary = SeekingReader(f).get_summary()
+        except Exception:
+            return None
+        if summary is None or not summary.channels:
+            return None
+        if any(ch.schema_id and ch.schema_id not in summary.schemas
+               for ch in summary.channels.values()):
+            return None
+        st = summary.statistics
+        if not summary.chunk_indexes and (st is None or st.chunk_count):
+            return None                           # chunked (or unknown) without a chunk index
+        for sid, sc in summary.schemas.items():
+            self._schemas[sid] = sc.name
+        for ch in summary.channels.values():
+            self._add_channel(ch)
+        self.chunks = [_ChunkRef(ci.message_start_time, ci.message_end_time,
+                                 ci.chunk_start_offset,
+                                 frozenset(ci.message_index_offsets)
+                                 if ci.message_index_offsets else None)
+                       for ci in summary.chunk_indexes]
+        self.loose = not summary.chunk_indexes
+        if st is not None:
+            self.counts = dict(st.channel_message_counts)
+            if st.message_count:
+                self.start_ns = st.message_start_time
+        if self.start_ns is None and self.chunks:
+            self.start_ns = min(c.start for c in self.chunks)
+        return summary
+
+    def _add_channel(self, ch):
+        self.channels[ch.id] = (ch.topic, self._schemas.get(ch.schema_id, '') if ch.schema_id
+                                else '', ch.message_encoding)
+
+    def _scan(self, f):
+        """One pass over the records: schemas, channels, counts, chunk headers; stops at the
+        footer or at the first damage (then the file is truncated)."""
+        from mcap.data_stream import ReadDataStream
+        from mcap.opcode import Opcode
+        from mcap.records import Channel, Chunk, Message, Schema
+        from mcap.stream_reader import breakup_chunk
+        counts: Dict[int, int] = {}
+        chunks: List[_ChunkRef] = []
+        size = self.size
+        pos = len(_MCAP_MAGIC)
+        f.seek(pos)
+        in_data = True
+        cause = None
+        n_loose = 0
+        last = -1
+        bad_chunks = 0
+        while True:
+            head = f.read(9)
+            if len(head) < 9:
+                cause = 'it ends before its footer' if not head else 'it ends inside a record'
+                break
+            op, length = _RECORD_HEAD.unpack(head)
+            end = pos + 9 + length
+            if end > size:
+                cause = f'it ends inside a record (opcode 0x{op:02x}, {length} bytes)'
+                break
+            if op == Opcode.FOOTER:
+                f.seek(end)
+                if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
+                    cause = 'no closing magic after its footer'
+                break
+            try:
+                if in_data and op == Opcode.CHUNK:
+                    try:
+                        chunk = Chunk.read(ReadDataStream(f))
+                        recs = breakup_chunk(chunk, validate_crc=True)
+                    except Exception as exc:
+                        bad_chunks += 1
+                        self._damaged_chunk(pos, exc)
+                        recs = ()
+                    ids = set()
+                    for r in recs:
+                        if isinstance(r, Message):
+                            counts[r.channel_id] = counts.get(r.channel_id, 0) + 1
+                            ids.add(r.channel_id)
+                        elif isinstance(r, Schema):
+                            self._schemas[r.id] = r.name
+                        elif isinstance(r, Channel):
+                            self._add_channel(r)
+                    if ids:
+                        chunks.append(_ChunkRef(chunk.message_start_time, chunk.message_end_time,
+                                                pos, frozenset(ids)))
+                elif in_data and op == Opcode.MESSAGE:
+                    m = Message.read(ReadDataStream(f), length)
+                    counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
+                    n_loose += 1
+                    if self.start_ns is None or m.log_time < self.start_ns:
+                        self.start_ns = m.log_time
+                    last = max(last, m.log_time)
+                elif in_data and op == Opcode.SCHEMA:
+                    s = Schema.read(ReadDataStream(f))
+                    self._schemas[s.id] = s.name
+                elif in_data and op == Opcode.CHANNEL:
+                    self._add_channel(Channel.read(ReadDataStream(f)))
+                elif op == Opcode.DATA_END:
+                    in_data = False
+            except Exception as exc:
+                cause = f'a damaged record at byte {pos} ({type(exc).__name__})'
+                break
+            pos = end
+            f.seek(pos)
+        self.chunks = chunks
+        self.loose = n_loose > 0
+        self.counts = counts
+        if chunks:
+            first = min(c.start for c in chunks)
+            self.start_ns = first if self.start_ns is None else min(first, self.start_ns)
+        n = sum(counts.values())
+        if cause is not None:
+            self.truncated = True
+            self.end_offset = pos
+            if not self.channels:
+                raise BagUnreadable(
+                    f'{self.path}: truncated or damaged MCAP with nothing readable ({cause}; no '
+                    f'channel record before the damage; {size} bytes); a crash-safe logger '
+                    'must write small chunks or no chunks and flush')
+            if in_data:
+                self._damage(f'{self.label}: damaged or truncated MCAP ({cause}): read {n} '
+                             f'messages, {pos} of {size} bytes, before the damage; the rest is '
+                             'lost')
+            else:
+                self._damage(f'{self.label}: truncated MCAP ({cause}, in its summary '
+                             f'section): all {n} messages of its data section were read')
+
+    def _damaged_chunk(self, offset: int, exc: Exception):
+        self.truncated = True
+        self._damage(f'{self.label}: damaged chunk at byte {offset} ({type(exc).__name__}: '
+                     f'{str(exc)[:80]}); its messages are skipped, the rest is read')
+
+    # messages -------------------------------------------------------------------------
+    def topics(self) -> Dict[str, TopicInfo]:
+        out: Dict[str, TopicInfo] = {}
+        for cid, (topic, msgtype, enc) in self.channels.items():
+            n = None if self.counts is None else self.counts.get(cid, 0)
+            old = out.get(topic)
+            if old is not None and n is not None and old.count is not None:
+                n += old.count
+            out[topic] = TopicInfo(topic, msgtype, n, enc)
+        return out
+
+    @property
+    def readable_bytes(self) -> int:
+        return self.end_offset
+
+    def messages(self, wanted) -> Iterator[RawMessage]:
+        ids = frozenset(cid for cid, (topic, _, _) in self.channels.items()
+                        if wanted is None or topic in wanted)
+        if not ids:
+            return
+        with open(self.path, 'rb') as f:
+            sources = []
+            for rank, c in enumerate(sorted(self.chunks, key=attrgetter('offset'))):
+                if c.ids is None or c.ids & ids:
+                    sources.append((c.start, rank, partial(self._chunk_messages, f, c, ids)))
+            if self.loose:
+                sources.append((-1, -1, partial(self._loose_messages, ids)))
+            if len(sources) == 1:
+                yield from sources[0][2]()
+            else:
+                yield from _merge(sources)
+
+    def _chunk_messages(self, f, c: _ChunkRef, ids) -> List[RawMessage]:
+        from mcap.data_stream import ReadDataStream
+        from mcap.records import Chunk, Message
+        from mcap.stream_reader import breakup_chunk
+        try:
+            f.seek(c.offset + 9)
+            recs = breakup_chunk(Chunk.read(ReadDataStream(f)), validate_crc=True)
+        except Exception as exc:
+            self._damaged_chunk(c.offset, exc)
+            return []
+        ch = self.channels
+        out = [RawMessage(ch[r.channel_id][0], ch[r.channel_id][1], r.log_time, r.data)
+               for r in recs if type(r) is Message and r.channel_id in ids]
+        out.sort(key=_LOG_TIME)                  # stable: file order among equal log times
+        return out
+
+    def _loose_messages(self, ids) -> Iterator[RawMessage]:
+        """Messages outside chunks, in file order, up to the damage if any."""
+        from mcap.data_stream import ReadDataStream
+        from mcap.opcode import Opcode
+        from mcap.records import Message
+        ch = self.channels
+        stop = self.end_offset
+        last = -1
+        with open(self.path, 'rb') as f:
+            pos = len(_MCAP_MAGIC)
+            f.seek(pos)
+            while pos + 9 <= stop:
+                op, length = _RECORD_HEAD.unpack(f.read(9))
+                end = pos + 9 + length
+                if end > stop or op == Opcode.DATA_END or op == Opcode.FOOTER:
+                    break
+                if op == Opcode.MESSAGE:
+                    m = Message.read(ReadDataStream(f), length)
+                    if m.channel_id in ids:
+                        if m.log_time < last:
+                            self.disordered += 1
+                        else:
+                            last = m.log_time
+                        c = ch[m.channel_id]
+                        yield RawMessage(c[0], c[1], m.log_time, m.data)
+                pos = end
+                f.seek(pos)
+
+
+# ----------------------------------------------------------------------------- sqlite3
+def _sqlite_uri(path: Path, immutable: bool = True) -> str:
+    return path.resolve().as_uri() + ('?mode=ro&immutable=1' if immutable else '')
+
+
+class _SqliteFile:
+    """One rosbag2 sqlite3 file, opened read-only and immutable (or, with a leftover
+    write-ahead log, a temporary copy of it and its log)."""
+
+    def __init__(self, path: Path, label: str, damage, warn, tmpdir: Callable[[], Path]):
+        self.path = path
+        self.label = label
+        self._damage = damage
+        self.truncated = False
+        self.disordered = 0
+        self.size = path.stat().st_size
+        self._uri = _sqlite_uri(path)
+        wal = path.with_name(path.name + '-wal')
+        if wal.is_file() and wal.stat().st_size > 0:
+            d = Path(tempfile.mkdtemp(prefix='wal_', dir=tmpdir()))
+            copy = d / path.name
+            shutil.copyfile(path, copy)
+            shutil.copyfile(wal, d / wal.name)
+            self._uri = _sqlite_uri(copy, immutable=False)
+            warn(f'{label}: write-ahead log {wal.name} ({wal.stat().st_size} bytes) left by a '
+                 'recorder that did not close the database: read from a temporary copy with '
+                 'the log applied (nothing is written next to the bag)')
+        try:
+            con = self._connect()
+            try:
+                self._topics = {tid: (name, ty, ser or 'cdr') for tid, name, ty, ser in
+                                con.execute('SELECT id, name, type, serialization_format '
+                                            'FROM topics')}
+                stats = con.execute('SELECT topic_id, COUNT(*), MIN(timestamp) FROM messages '
+                                    'GROUP BY topic_id').fetchall()
+            finally:
+                con.close()
+        except sqlite3.Error as exc:
+            raise BagUnreadable(f'{path}: not a readable rosbag2 sqlite3 file ({exc})') from exc
+        self.counts = {tid: n for tid, n, _ in stats}
+        starts = [t for _, _, t in stats if t is not None]
+        self.start_ns = int(min(starts)) if starts else None
+        self.readable_bytes = self.size
+
+    def _connect(self):
+        return sqlite3.connect(self._uri, uri=True)
+
+    def topics(self) -> Dict[str, TopicInfo]:
+        out: Dict[str, TopicInfo] = {}
+        for tid, (name, ty, ser) in self._topics.items():
+            n = self.counts.get(tid, 0)
+            old = out.get(name)
+            out[name] = TopicInfo(name, ty, n + (old.count if old else 0), ser)
+        return out
+
+    def messages(self, wanted) -> Iterator[RawMessage]:
+        tmap = {tid: v for tid, v in self._topics.items() if wanted is None or v[0] in wanted}
+        if not tmap:
+            return
+        try:
+            con = self._connect()
+        except sqlite3.Error as exc:
+            raise BagUnreadable(f'{self.path}: {exc}') from exc
+        n = 0
+        try:
+            q = ('SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN (%s) '
+                 'ORDER BY timestamp, id' % ','.join('?' * len(tmap)))
+            try:
+                for tid, ts, data in con.execute(q, list(tmap)):
+                    name, ty, _ = tmap[tid]
+                    n += 1
+                    yield RawMessage(name, ty, int(ts), bytes(data))
+            except sqlite3.Error as exc:
+                self.truncated = True
+                self._damage(f'{self.label}: damaged sqlite3 storage ({exc}); read {n} '
+                             'messages before the damage')
+        finally:
+            con.close()
 
 
 # ----------------------------------------------------------------------------- reader
 class BagReader:
     """Context-manager reader of a rosbag2 directory or a bare ``.mcap``/``.db3`` file.
 
-    Attributes after :meth:`open`: ``storage`` ('mcap' or 'sqlite3'), ``files``,
-    ``topics`` {name: TopicInfo}, ``message_count`` (None if unknown), ``warnings``
-    (list of str, grows while reading), ``truncated`` (bool), ``messages_read``,
-    ``bytes_read``, ``bytes_total``.
+    Attributes after :meth:`open`: ``storage`` ('mcap' or 'sqlite3'), ``files`` (the storage
+    files: those metadata.yaml lists, in its order, then the others in name order),
+    ``topics`` {name: TopicInfo}, ``message_count`` (None if unknown), ``compression`` ('' or
+    'zstd file' / 'zstd message': the rosbag2 compression undone while reading, whatever
+    metadata.yaml says), ``warnings`` (list of str, grows while reading), ``truncated`` (bool:
+    a file is damaged), ``messages_read``, ``bytes_read``, ``bytes_total``.
     """
 
     def __init__(self, path):
@@ -211,6 +570,7 @@ class BagReader:
         self.files: List[Path] = []
         self.topics: Dict[str, TopicInfo] = {}
         self.message_count: Optional[int] = None
+        self.compression = ''
         self.warnings: List[str] = []
         self.truncated = False
         self.messages_read = 0
@@ -218,6 +578,10 @@ class BagReader:
         self.bytes_total = 0
         self._meta = None
         self._counts: Dict[str, int] = {}
+        self._storage_files: list = []
+        self._tmp: Optional[Path] = None
+        self._cleanup = None
+        self._zstd = None
         self._open = False
 
     # context manager -------------------------------------------------------
@@ -230,168 +594,323 @@ class BagReader:
         return False
 
     def close(self):
+        """Forget the files and remove the temporary ones (decompressed files, WAL copies)."""
         self._open = False
+        self._storage_files = []
+        if self._cleanup is not None:
+            self._cleanup()
+            self._cleanup = None
+            self._tmp = None
+
+    def _warn(self, msg: str):
+        if msg not in self.warnings:
+            self.warnings.append(msg)
+
+    def _damaged(self, msg: str):
+        self.truncated = True
+        self._warn(msg)
+
+    def _fail(self, exc: BagError) -> BagError:
+        """``exc`` with the warnings noticed so far (they explain it)."""
+        if not exc.warnings:
+            exc.warnings = tuple(self.warnings)
+        return exc
+
+    def _tmpdir(self) -> Path:
+        if self._tmp is None:
+            self._tmp = Path(tempfile.mkdtemp(prefix='tire_traction_bag_'))
+            self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._tmp), True)
+        return self._tmp
 
     def open(self):
         """Locate the storage files and the topic list; raise a BagError if impossible."""
+        try:
+            self._do_open()
+        except BagError as exc:
+            self.close()
+            raise self._fail(exc) from None
+        except BaseException:
+            self.close()
+            raise
+        self._open = True
+        return self
+
+    def _do_open(self):
         p = self.path
         if not p.exists():
             raise BagNotFound(f'{p}: no such file or directory')
         if p.is_dir():
             self._meta, warn = _read_metadata(p)
             if warn:
-                self.warnings.append(warn)
-            files: List[Path] = []
-            if self._meta and self._meta['files']:
-                files = [p / f for f in self._meta['files']]
-                missing = [f for f in files if not f.exists()]
-                if missing:
-                    raise BagUnreadable(f'{p}: metadata.yaml lists missing file(s) '
-                                        + ', '.join(f.name for f in missing))
-                if self._meta['compression_mode'] in ('file', 'message'):
-                    raise BagUnreadable(f'{p}: rosbag2 {self._meta["compression_mode"]} '
-                                        'compression is not supported (use MCAP chunk '
-                                        'compression)')
-            else:
-                files = sorted(f for f in p.iterdir()
-                               if f.suffix in ('.mcap', '.db3') and f.is_file())
-                if not files:
-                    raise NotABag(f'{p}: not a rosbag2 directory (no metadata.yaml, '
-                                  'no .mcap or .db3 file)')
+                self._warn(warn)
+            files = self._locate(p)
         else:
             files = [p]
-        kinds = {_sniff(f) for f in files}
+        self._check_compression()
+        prepared = []
+        for f in files:
+            try:
+                kind = _sniff(f)
+            except EmptyBag:
+                if len(files) == 1:
+                    raise
+                self._warn(f'{f.name}: empty storage file (recorder stopped right after a '
+                           'split?): skipped')
+                continue
+            real = f
+            if kind == 'zstd':
+                real = self._decompress_file(f)
+                kind = _sniff(real)
+                if kind == 'zstd':
+                    raise BagUnreadable(f'{f}: compressed twice; not a rosbag2 storage file')
+            prepared.append((f, real, kind))
+        if not prepared:
+            raise EmptyBag(f'{p}: every storage file is empty')
+        kinds = {k for _, _, k in prepared}
         if len(kinds) != 1:
             raise BagUnreadable(f'{p}: mixed storage files {sorted(kinds)}')
         self.storage = kinds.pop()
-        self.files = files
-        self.bytes_total = sum(f.stat().st_size for f in files)
-        if self.storage == 'mcap':
-            self._scan_mcap_topics()
-        else:
-            self._scan_sqlite_topics()
+        self.files = [f for f, _, _ in prepared]
+        self.bytes_total = sum(f.stat().st_size for f in self.files)
+        for f, real, kind in prepared:
+            if kind == 'mcap':
+                sf = _McapFile(real, f.name, self._damaged, self._warn)
+            else:
+                sf = _SqliteFile(real, f.name, self._damaged, self._warn, self._tmpdir)
+            self._storage_files.append(sf)
+        self._collect_topics()
         if self._meta and self._meta['topics']:
             for name, ti in self._meta['topics'].items():
                 mine = self.topics.get(name)
                 if mine is None:
-                    self.warnings.append(f'metadata.yaml lists topic {name} that is not in '
-                                         'the storage files')
+                    self._warn(f'metadata.yaml lists topic {name} that is not in the storage '
+                               'files')
                 elif mine.count is not None and ti.count != mine.count:
-                    self.warnings.append(
-                        f'metadata.yaml says {ti.count} messages on {name}, the storage '
-                        f'index says {mine.count}')
-        self._open = True
-        return self
+                    self._warn(f'metadata.yaml says {ti.count} messages on {name}, the storage '
+                               f'index says {mine.count}')
+
+    def _locate(self, p: Path) -> List[Path]:
+        """The storage files of the bag directory ``p``: those metadata.yaml lists (resolved
+        as rosbag2 does, old versions included) and those it does not list."""
+        present = sorted((f for f in p.iterdir() if f.is_file() and _is_storage_name(f.name)),
+                         key=_natural_key)
+        # a file and its .zstd both present: compression of it was interrupted (the
+        # uncompressed one is complete, the .zstd may be cut)
+        names = {f.name for f in present}
+        for f in list(present):
+            if f.name.endswith(_COMPRESSED_SUFFIX) and _uncompressed_name(f).name in names:
+                present.remove(f)
+                self._warn(f'{f.name}: its uncompressed {_uncompressed_name(f).name} is there '
+                           'too (compression interrupted): reading that one')
+        meta = self._meta
+        if not (meta and meta['files']):
+            if not present:
+                raise NotABag(f'{p}: not a rosbag2 directory (no metadata.yaml, no .mcap or .db3 '
+                              'file)')
+            return present
+        listed: List[Path] = []
+        missing = []
+        for rel in meta['files']:
+            f = self._resolve(p, rel, meta['version'])
+            if f is None:
+                missing.append(rel)
+            elif f.resolve() not in {x.resolve() for x in listed}:
+                listed.append(f)
+        if missing:
+            raise BagUnreadable(
+                f'{p}: metadata.yaml lists missing file(s) {", ".join(missing)} (storage files '
+                f'there: {", ".join(f.name for f in present) or "none"}); restore them, or move '
+                'metadata.yaml away to read the files that are there')
+        seen = {f.resolve() for f in listed}
+        extra = [f for f in present if f.resolve() not in seen]
+        for f in extra:
+            self._warn(f'{f.name} is in {p} but not listed in metadata.yaml: read too')
+        return listed + extra
+
+    def _resolve(self, p: Path, rel: str, version: int) -> Optional[Path]:
+        """The file ``rel`` of metadata.yaml names: rosbag2's rule for ``version`` first, then
+        by file name; a listed ``X.zstd`` whose uncompressed ``X`` is there is read as ``X``
+        (compression interrupted, or decompressed by hand), a listed ``X`` found only as
+        ``X.zstd`` as that."""
+        r = Path(rel)
+        cands = []
+        if version and version < 4:
+            cands.append(p.parent / r)        # rosbag2 <= v3: prefixed with the folder name
+        cands += [p / r, p / r.name]          # (v4 compressed bags were written like v3)
+        for c in cands:
+            if c.name.endswith(_COMPRESSED_SUFFIX):
+                u = _uncompressed_name(c)
+                if u.is_file():
+                    self._warn(f'metadata.yaml lists {rel}; reading {u.name}, its uncompressed '
+                               'version, which is there too')
+                    return u
+                if c.is_file():
+                    return c
+            elif c.is_file():
+                return c
+            elif c.with_name(c.name + _COMPRESSED_SUFFIX).is_file():
+                z = c.with_name(c.name + _COMPRESSED_SUFFIX)
+                self._warn(f'metadata.yaml lists {rel}; reading {z.name}, which is there')
+                return z
+        return None
+
+    def _check_compression(self):
+        meta = self._meta
+        if not meta:
+            return
+        raw = meta['compression_mode'].strip()
+        mode = raw.upper()
+        fmt = meta['compression_format'].strip().lower()
+        if mode in ('', 'NONE'):
+            return
+        if mode not in ('FILE', 'MESSAGE'):
+            raise UnsupportedCompression(
+                f'{self.path}: metadata.yaml: compression_mode {raw!r} is not a rosbag2 '
+                'compression mode (NONE, FILE or MESSAGE)')
+        if fmt != 'zstd':
+            raise UnsupportedCompression(
+                f'{self.path}: rosbag2 {mode} compression in format {fmt!r} is not supported '
+                '(zstd only); decompress the bag first (ros2 bag convert)')
+
+    def _decompress_file(self, src: Path) -> Path:
+        """``src`` (zstd) decompressed, streaming, into the temporary directory."""
+        import zstandard
+        dst = Path(tempfile.mkdtemp(prefix='zstd_', dir=self._tmpdir())) / \
+            _uncompressed_name(src).name
+        dctx = zstandard.ZstdDecompressor()
+        obj = dctx.decompressobj()
+        pending = False                                 # a frame begun, not ended
+        try:
+            with open(src, 'rb') as fi, open(dst, 'wb') as fo:
+                for block in iter(partial(fi.read, 1 << 20), b''):
+                    while block:
+                        fo.write(obj.decompress(block))
+                        if obj.eof:                     # the next frame, if any
+                            block, obj, pending = obj.unused_data, dctx.decompressobj(), False
+                        else:
+                            block, pending = b'', True
+        except zstandard.ZstdError as exc:
+            raise BagUnreadable(f'{src}: damaged zstd file ({exc}); decompress it by hand '
+                                '(zstd -d) to see how much is left') from exc
+        except OSError as exc:
+            raise BagUnreadable(f'{src}: cannot decompress to {dst.parent} ({exc}); set TMPDIR '
+                                'to a directory with room for the uncompressed file') from exc
+        if pending:
+            if dst.stat().st_size == 0:
+                raise BagUnreadable(f'{src}: zstd file cut short before any complete block '
+                                    '(compression interrupted): nothing to read')
+            self._damaged(f'{src.name}: zstd file cut short (compression interrupted): '
+                          'reading what it holds')
+        if not self.compression:
+            self.compression = 'zstd file'
+        return dst
+
+    def _collect_topics(self):
+        topics: Dict[str, TopicInfo] = {}
+        counts_known = True
+        for sf in self._storage_files:
+            for name, ti in sf.topics().items():
+                old = topics.get(name)
+                if old is None:
+                    topics[name] = ti
+                    continue
+                if old.msgtype != ti.msgtype:
+                    self._warn(f'topic {name}: type {ti.msgtype} in {sf.label}, {old.msgtype} '
+                               'in an earlier file; using the first')
+                n = None if old.count is None or ti.count is None else old.count + ti.count
+                topics[name] = TopicInfo(name, old.msgtype, n, old.serialization_format)
+            if sf.counts is None:
+                counts_known = False
+        self.topics = topics
+        self.message_count = (sum(sum(sf.counts.values()) for sf in self._storage_files)
+                              if counts_known else None)
 
     @property
     def topic_types(self) -> Dict[str, str]:
         """{topic: message type}."""
         return {t.name: t.msgtype for t in self.topics.values()}
 
-    def require(self, topic: str, expected: Iterable[str]) -> str:
-        """Check that ``topic`` exists with one of the ``expected`` types; return its type."""
+    def require(self, topic: str, expected: Iterable[str], match=None) -> str:
+        """Check that ``topic`` exists with one of the ``expected`` types; return its type.
+
+        ``match(found, expected) -> bool`` compares type names (default: equal strings).
+        """
         expected = tuple(expected)
         info = self.topics.get(topic)
         if info is None:
-            raise TopicMissing(topic, expected, self.topic_types)
-        if info.msgtype not in expected:
-            raise TopicTypeMismatch(topic, expected, info.msgtype, self.topic_types)
+            raise self._fail(TopicMissing(topic, expected, self.topic_types))
+        ok = (match(info.msgtype, expected) if match is not None
+              else info.msgtype in expected)
+        if not ok:
+            raise self._fail(TopicTypeMismatch(topic, expected, info.msgtype, self.topic_types))
         if info.count == 0:
-            raise EmptyBag(f'topic {topic} ({info.msgtype}) has no messages; '
-                           f'{_fmt_topics(self.topic_types)}')
+            raise self._fail(EmptyBag(f'topic {topic} ({info.msgtype}) has no messages; '
+                                      f'{format_topics(self.topic_types)}'))
         if info.serialization_format != 'cdr':
-            raise BagUnreadable(f'topic {topic}: serialization {info.serialization_format!r} '
-                                'is not supported (cdr only)')
+            raise self._fail(BagUnreadable(
+                f'topic {topic}: serialization {info.serialization_format!r} is not supported '
+                '(cdr only)'))
         return info.msgtype
-
-    # topic discovery -------------------------------------------------------
-    def _scan_mcap_topics(self):
-        from mcap.reader import make_reader
-        from mcap.stream_reader import StreamReader
-        from mcap.records import Channel, Schema
-        topics: Dict[str, TopicInfo] = {}
-        total = 0
-        complete = True
-        for path in self.files:
-            summary = None
-            try:
-                with open(path, 'rb') as f:
-                    summary = make_reader(f).get_summary()
-            except Exception:
-                summary = None
-            if summary is not None and summary.statistics is not None:
-                counts = summary.statistics.channel_message_counts
-                for cid, ch in summary.channels.items():
-                    sc = summary.schemas.get(ch.schema_id)
-                    name = sc.name if sc else ''
-                    n = counts.get(cid, 0)
-                    old = topics.get(ch.topic)
-                    n_all = n + (old.count or 0 if old else 0)
-                    topics[ch.topic] = TopicInfo(ch.topic, name, n_all, ch.message_encoding)
-                total += summary.statistics.message_count
-                continue
-            # no summary: pre-scan the readable part for channel records
-            complete = False
-            self.truncated = True
-            schemas = {}
-            try:
-                with open(path, 'rb') as f:
-                    for rec in StreamReader(f, record_size_limit=1 << 30).records:
-                        if isinstance(rec, Schema):
-                            schemas[rec.id] = rec.name
-                        elif isinstance(rec, Channel):
-                            topics.setdefault(rec.topic, TopicInfo(
-                                rec.topic, schemas.get(rec.schema_id, ''), None,
-                                rec.message_encoding))
-            except Exception:
-                pass
-            self.warnings.append(f'{path.name}: no MCAP summary (file truncated or not closed);'
-                                 ' reading sequentially up to the first damaged record')
-        if not complete and not topics:
-            raise BagUnreadable(
-                f'{self.path}: truncated or damaged MCAP with nothing readable (no channel '
-                f'record before the damage; {self.bytes_total} bytes); a crash-safe logger '
-                'must write small chunks or no chunks and flush')
-        self.topics = topics
-        self.message_count = total if complete else None
-
-    def _scan_sqlite_topics(self):
-        topics: Dict[str, TopicInfo] = {}
-        total = 0
-        for path in self.files:
-            try:
-                con = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
-                try:
-                    rows = con.execute('SELECT t.name, t.type, t.serialization_format, '
-                                       '(SELECT COUNT(*) FROM messages m WHERE m.topic_id = t.id)'
-                                       ' FROM topics t').fetchall()
-                finally:
-                    con.close()
-            except sqlite3.Error as exc:
-                raise BagUnreadable(f'{path}: not a readable rosbag2 sqlite3 file ({exc})') \
-                    from exc
-            for name, ty, ser, n in rows:
-                old = topics.get(name)
-                topics[name] = TopicInfo(name, ty, n + (old.count if old else 0), ser or 'cdr')
-                total += n
-        self.topics = topics
-        self.message_count = total
 
     # iteration -------------------------------------------------------------
     def messages(self, topics: Optional[Iterable[str]] = None) -> Iterator[RawMessage]:
-        """Yield RawMessage in storage order (as recorded; not re-sorted by time)."""
+        """Yield RawMessage in log-time order (equal log times: storage order), decompressed
+        when the bag is message-compressed."""
         if not self._open:
             raise BagError('reader is not open (use it as a context manager)')
         wanted = set(topics) if topics is not None else None
         self.messages_read = 0
-        self._counts = {}
-        it = self._iter_mcap if self.storage == 'mcap' else self._iter_sqlite
-        for path in self.files:
-            for msg in it(path, wanted):
-                self.messages_read += 1
-                self._counts[msg.topic] = self._counts.get(msg.topic, 0) + 1
-                yield msg
+        self._counts = counts = {}
+        files = self._storage_files
+        for sf in files:
+            sf.disordered = 0
+        sources = [(-1 if sf.start_ns is None else sf.start_ns, rank,
+                    partial(sf.messages, wanted)) for rank, sf in enumerate(files)]
+        it = sources[0][2]() if len(sources) == 1 else _merge(sources)
+        n = 0
+        bad: Dict[str, int] = {}
+        z = _ZSTD_MAGIC
+        try:
+            for m in it:
+                if m.data[:4] == z:
+                    m = self._decompress_message(m, bad)
+                    if m is None:
+                        continue
+                n += 1
+                counts[m.topic] = counts.get(m.topic, 0) + 1
+                yield m
+        except BagError as exc:
+            raise self._fail(exc) from None
+        finally:
+            self.messages_read = n
+        self.bytes_read = sum(sf.readable_bytes for sf in files)
+        for topic, k in bad.items():
+            self._warn(f'{topic}: {k} message(s) whose zstd data could not be decompressed '
+                       '(damaged): skipped')
+        for sf in files:
+            if sf.disordered:
+                self._warn(f'{sf.label}: {sf.disordered} message(s) outside chunks stored out of '
+                           'log-time order: read in file order (no chunk index to sort by)')
         self._check_counts(wanted)
+
+    def _decompress_message(self, m: RawMessage, bad: Dict[str, int]) -> Optional[RawMessage]:
+        import zstandard
+        if self._zstd is None:
+            self._zstd = zstandard.ZstdDecompressor()
+            if not self.compression:
+                self.compression = 'zstd message'
+        try:
+            try:
+                data = self._zstd.decompress(m.data)
+            except zstandard.ZstdError:         # no content size in the frame header
+                obj = self._zstd.decompressobj()
+                data = obj.decompress(m.data)
+                if not obj.eof:
+                    raise zstandard.ZstdError('frame cut short') from None
+        except zstandard.ZstdError:
+            bad[m.topic] = bad.get(m.topic, 0) + 1
+            return None
+        return m._replace(data=data)
 
     def _check_counts(self, wanted):
         if self._meta and self._meta['topics'] and not self.truncated:
@@ -400,146 +919,10 @@ class BagReader:
                     continue
                 got = self._counts.get(name, 0)
                 if ti.count != got:
-                    self.warnings.append(f'metadata.yaml says {ti.count} messages on {name}, '
-                                         f'{got} were read')
-
-    def _iter_mcap(self, path: Path, wanted) -> Iterator[RawMessage]:
-        from mcap.reader import NonSeekingReader
-        n_before = self.messages_read
-        with open(path, 'rb') as f:
-            reader = NonSeekingReader(f, record_size_limit=1 << 30)
-            it = reader.iter_messages(topics=wanted, log_time_order=False)
-            while True:
-                try:
-                    schema, channel, message = next(it)
-                except StopIteration:
-                    break
-                except Exception as exc:  # damaged record: stop here
-                    try:
-                        pos = f.tell()
-                    except OSError:
-                        pos = -1
-                    n = self.messages_read - n_before
-                    size = path.stat().st_size
-                    self.truncated = True
-                    if n == 0 and not self.topics:
-                        raise BagUnreadable(f'{path}: unreadable MCAP ({type(exc).__name__}: '
-                                            f'{exc})') from exc
-                    self.warnings.append(
-                        f'{path.name}: damaged or truncated MCAP ({type(exc).__name__}); read '
-                        f'{n} messages, {pos} of {size} bytes, before the damage; the rest '
-                        'is lost')
-                    self.bytes_read += max(pos, 0)
-                    return
-                if channel.message_encoding != 'cdr':
-                    raise BagUnreadable(f'{channel.topic}: message encoding '
-                                        f'{channel.message_encoding!r} is not supported')
-                yield RawMessage(channel.topic, schema.name if schema else '',
-                                 message.log_time, message.data)
-        self.bytes_read += path.stat().st_size
-
-    def _iter_sqlite(self, path: Path, wanted) -> Iterator[RawMessage]:
-        try:
-            con = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
-        except sqlite3.Error as exc:
-            raise BagUnreadable(f'{path}: {exc}') from exc
-        try:
-            tmap = {tid: (name, ty) for tid, name, ty in
-                    con.execute('SELECT id, name, type FROM topics')}
-            ids = [tid for tid, (name, _) in tmap.items() if wanted is None or name in wanted]
-            if not ids:
-                return
-            q = ('SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN (%s) '
-                 'ORDER BY id' % ','.join('?' * len(ids)))
-            try:
-                for tid, ts, data in con.execute(q, ids):
-                    name, ty = tmap[tid]
-                    yield RawMessage(name, ty, int(ts), bytes(data))
-            except sqlite3.Error as exc:
-                self.truncated = True
-                self.warnings.append(f'{path.name}: damaged sqlite3 storage ({exc}); read '
-                                     f'{self.messages_read} messages before the damage')
-        finally:
-            con.close()
-        self.bytes_read += path.stat().st_size
-
-    def decoded(self, topics: Optional[Iterable[str]] = None):
-        """Yield (topic, msgtype, log_time_ns, message object) for each message."""
-        store = _typestore()
-        for raw in self.messages(topics):
-            yield raw.topic, raw.msgtype, raw.log_time_ns, store.deserialize_cdr(raw.data,
-                                                                                raw.msgtype)
+                    self._warn(f'metadata.yaml says {ti.count} messages on {name}, {got} were '
+                               'read')
 
 
 def open_bag(path) -> BagReader:
     """Open a bag for reading (use as ``with open_bag(p) as bag:``)."""
     return BagReader(path)
-
-
-def _stamp_ns(header, log_ns: int) -> int:
-    st = header.stamp
-    ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-    return ns if ns != 0 else int(log_ns)
-
-
-def read_signals(bag: BagReader, wheel_topic: str = '/wheel_speed',
-                 ground_topic: str = '/ground_speed', force_topic: str = '/drawbar_force',
-                 joint: Optional[str] = None, skipped: Optional[Dict[str, int]] = None
-                 ) -> Iterator[Sample]:
-    """Yield decoded Sample objects for the three signals, dispatching on the recorded type.
-
-    Checks the topics first (TopicMissing / TopicTypeMismatch / EmptyBag). ``joint`` selects
-    the JointState entry by name (first entry when None). Messages that carry no value for
-    the signal (JointState without the joint or without velocity) are skipped and counted in
-    ``skipped[topic]`` when a dict is given.
-    """
-    wtype = bag.require(wheel_topic, SIGNAL_TYPES['wheel'])
-    gtype = bag.require(ground_topic, SIGNAL_TYPES['ground'])
-    ftype = bag.require(force_topic, SIGNAL_TYPES['force'])
-    if len({wheel_topic, ground_topic, force_topic}) != 3:
-        raise BagError('wheel, ground-speed and force topics must differ')
-    store = _typestore()
-    deser = store.deserialize_cdr
-    nan = math.nan
-    if skipped is None:
-        skipped = {}
-    for raw in bag.messages((wheel_topic, ground_topic, force_topic)):
-        t = raw.topic
-        try:
-            msg = deser(raw.data, raw.msgtype)
-        except Exception as exc:
-            skipped[t] = skipped.get(t, 0) + 1
-            if skipped[t] == 1:
-                bag.warnings.append(f'{t}: undecodable message(s) skipped ({exc})')
-            continue
-        log_ns = raw.log_time_ns
-        if t == force_topic:
-            yield Sample('force', _stamp_ns(msg.header, log_ns), log_ns, float(msg.wrench.force.x))
-        elif t == ground_topic:
-            if gtype == ODOMETRY:
-                v = msg.twist.twist.linear.x
-            else:
-                v = msg.twist.linear.x
-            yield Sample('ground', _stamp_ns(msg.header, log_ns), log_ns, float(v))
-        else:
-            if wtype == JOINT_STATE:
-                names = list(msg.name)
-                if joint is None:
-                    idx = 0
-                else:
-                    try:
-                        idx = names.index(joint)
-                    except ValueError:
-                        skipped[t] = skipped.get(t, 0) + 1
-                        continue
-                vel = msg.velocity
-                if len(vel) <= idx:
-                    skipped[t] = skipped.get(t, 0) + 1
-                    continue
-                eff = msg.effort
-                e = float(eff[idx]) if len(eff) > idx else nan
-                yield Sample('wheel', _stamp_ns(msg.header, log_ns), log_ns, float(vel[idx]),
-                             e, 'angular')
-            else:
-                yield Sample('wheel', _stamp_ns(msg.header, log_ns), log_ns,
-                             float(msg.twist.linear.x), nan, 'linear')

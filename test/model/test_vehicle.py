@@ -1,0 +1,272 @@
+"""The tractor level (tire_traction.model.vehicle): hand-computed ASAE D497 examples with the
+Brixius equations (2WD, MFWD with lead, weight transfer), the reduction to the single-wheel
+model, every model kind per axle, the fixed point and the load table's interpolation error.
+
+The D497 references are computed here from the equations themselves (Brixius 1987 as in
+ASAE D497; the tractor rules of Zoz & Grisso 2003), with scipy's brentq for the weight
+transfer -- not from the package's code."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from tire_traction.config import build_model, build_tractor, defaults
+from tire_traction.errors import ModelError
+from tire_traction.model import MODEL_KINDS
+from tire_traction.model.vehicle import Axle, TractorModel, Vehicle
+
+CI = 600e3                                  # Pa, a softer soil than the paper's
+REAR = {'d': 1.58, 'b': 0.37, 'h': 0.307, 'delta': 0.02}   # the paper's 14.00-38 (defaults)
+FRONT = {'d': 1.10, 'b': 0.28, 'h': 0.22, 'delta': 0.015}
+FRONT_PARAMS = {'axle.front.tyre.outer_diameter_m': 1.10, 'axle.front.tyre.section_width_m': 0.28,
+                'axle.front.tyre.contact_width_m': 0.24, 'axle.front.tyre.section_height_m': 0.22,
+                'axle.front.tyre.deflection_m': 0.015}
+
+
+# --------------------------------------------------------------- Brixius by hand (D497)
+def bn(t, w):
+    """Brixius wheel numeric Bn = (CI b d / W)(1 + 5 delta/h)/(1 + 3 b/d)."""
+    return (CI * t['b'] * t['d'] / w) * (1 + 5 * t['delta'] / t['h']) / (1 + 3 * t['b'] / t['d'])
+
+
+def gt(t, w, s):
+    """Gross traction GT = W [0.88 (1 - e^(-0.1 Bn))(1 - e^(-7.5 s)) + 0.04]."""
+    return w * (0.88 * (1 - math.exp(-0.1 * bn(t, w))) * (1 - math.exp(-7.5 * s)) + 0.04)
+
+
+def mr(t, w, s):
+    """Motion resistance MR = W [1/Bn + 0.04 + 0.5 s / sqrt(Bn)]."""
+    b = bn(t, w)
+    return w * (1 / b + 0.04 + 0.5 * s / math.sqrt(b))
+
+
+def params(**vehicle):
+    p = defaults()
+    p['soil.cone_index_kpa'] = CI / 1e3
+    v = {'vehicle.kind': 'tractor', 'vehicle.wheelbase_m': 2.5, 'vehicle.hitch_height_m': 0.5,
+         'axle.front.static_load_kn': 15.0, 'axle.rear.static_load_kn': 30.0, **FRONT_PARAMS}
+    v.update(vehicle)
+    return p, v
+
+
+def hand_2wd(s, L=2.5, h=0.5, wf0=15e3, wr0=30e3):
+    """2WD: rear driven (2 wheels), front undriven (2 wheels, MR at zero slip)."""
+    def pull(P):
+        wf, wr = wf0 - P * h / L, wr0 + P * h / L
+        return 2 * (gt(REAR, wr / 2, s) - mr(REAR, wr / 2, s)) - 2 * mr(FRONT, wf / 2, 0.0)
+    P = brentq(lambda x: pull(x) - x, -45e3, 45e3, xtol=1e-9)
+    wf, wr = wf0 - P * h / L, wr0 + P * h / L
+    te = P / (2 * gt(REAR, wr / 2, s) / (1 - s))
+    return P, te, wf, wr
+
+
+def hand_mfwd(s, lead, L=2.5, h=0.5, wf0=15e3, wr0=30e3):
+    """MFWD: both axles driven, the front slip from the lead at the same ground speed."""
+    sf = 1 - (1 - s) / (1 + lead)
+
+    def pull(P):
+        wf, wr = wf0 - P * h / L, wr0 + P * h / L
+        return (2 * (gt(REAR, wr / 2, s) - mr(REAR, wr / 2, s))
+                + 2 * (gt(FRONT, wf / 2, sf) - mr(FRONT, wf / 2, sf)))
+    P = brentq(lambda x: pull(x) - x, -45e3, 45e3, xtol=1e-9)
+    wf, wr = wf0 - P * h / L, wr0 + P * h / L
+    te = P / (2 * gt(REAR, wr / 2, s) / (1 - s) + 2 * gt(FRONT, wf / 2, sf) / (1 - sf))
+    return P, te, sf, wf, wr
+
+
+@pytest.mark.parametrize('s', [0.05, 0.10, 0.15, 0.25])
+def test_d497_2wd_brixius_by_hand(s):
+    """2WD, Brixius on both axles, weight transfer P h/L by fixed point: the tractor's pull,
+    tractive efficiency and axle loads equal the hand computation (to 1e-6 N with full
+    solves at the exact loads; within the load table's measured error otherwise)."""
+    p, v = params()
+    tm = build_tractor(p, v, 'brixius')
+    P, te, wf, wr = hand_2wd(s)
+    ex = tm.solve(s, exact=True)
+    assert ex.drawbar_pull == pytest.approx(P, abs=1e-6)
+    assert ex.tractive_efficiency == pytest.approx(te, rel=1e-10)
+    assert ex.front_load == pytest.approx(wf, abs=1e-6)
+    assert ex.rear_load == pytest.approx(wr, abs=1e-6)
+    assert ex.front_load + ex.rear_load == pytest.approx(45e3, abs=1e-6)   # weight kept
+    st = tm.solve(s)                       # the load tables (the estimator's path)
+    err = sum(2 * e['net_n'] for e in tm.table_error().values())    # 2 wheels per axle
+    assert abs(st.drawbar_pull - P) <= err * 1.5 + 1e-6
+    assert st.tractive_efficiency == pytest.approx(te, rel=1e-4)
+    assert st.front.driven is False and st.front.gross_traction == 0.0
+    assert st.front.net_traction == pytest.approx(-2 * mr(FRONT, st.front_load / 2, 0.0), rel=1e-4)
+
+
+@pytest.mark.parametrize('s,lead', [(0.08, 0.0), (0.12, 0.03), (0.20, 0.05)])
+def test_d497_mfwd_brixius_with_lead_by_hand(s, lead):
+    """MFWD with a kinematic lead: 1 - s_f = (1 - s_r)/(1 + lead); pull from both axles;
+    TE = P / sum(n GT / (1 - s)) with the two slips."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': lead})
+    tm = build_tractor(p, v, 'brixius')
+    P, te, sf, wf, wr = hand_mfwd(s, lead)
+    ex = tm.solve(s, exact=True)
+    assert ex.front_slip == pytest.approx(sf, abs=1e-15)
+    assert ex.drawbar_pull == pytest.approx(P, abs=1e-6)
+    assert ex.tractive_efficiency == pytest.approx(te, rel=1e-10)
+    assert (ex.front_load, ex.rear_load) == (pytest.approx(wf, abs=1e-6),
+                                             pytest.approx(wr, abs=1e-6))
+    st = tm.solve(s)
+    assert st.drawbar_pull == pytest.approx(P, rel=1e-4)
+    assert st.iterations <= 8
+
+
+def test_d497_weight_transfer_from_a_measured_pull():
+    """Given the measured pull, the axle loads are static +- P h / L (no iteration) and the
+    predicted pull is the hand sum at those loads."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': 0.02})
+    tm = build_tractor(p, v, 'brixius')
+    s, pm = 0.12, 9000.0
+    wf, wr = 15e3 - pm * 0.5 / 2.5, 30e3 + pm * 0.5 / 2.5
+    sf = 1 - (1 - s) / 1.02
+    hand = (2 * (gt(REAR, wr / 2, s) - mr(REAR, wr / 2, s))
+            + 2 * (gt(FRONT, wf / 2, sf) - mr(FRONT, wf / 2, sf)))
+    st = tm.solve(s, pull=pm, exact=True)
+    assert st.iterations == 0 and st.transfer_pull == pm
+    assert (st.front_load, st.rear_load) == (wf, wr)
+    assert st.drawbar_pull == pytest.approx(hand, abs=1e-6)
+    r = tm.evaluate_one(s, math.nan, pm)        # the per-message path: the same, tabled
+    assert r[4] == wf and r[6] == wr and r[9] == 0
+    err = sum(2 * e['net_n'] for e in tm.table_error().values())
+    assert abs(r[0] - hand) <= 1.5 * err + 1e-6
+
+
+def _one_wheel(p, load_kn, kind):
+    """A 'tractor' of one driven wheel at load_kn and no weight transfer."""
+    v = {'vehicle.kind': 'tractor', 'vehicle.hitch_height_m': 0.0, 'axle.front.wheels': 0,
+         'axle.rear.wheels': 1, 'axle.rear.static_load_kn': load_kn}
+    return build_tractor(p, v, kind)
+
+
+@pytest.mark.parametrize('kind', MODEL_KINDS)
+def test_one_driven_wheel_without_transfer_is_the_single_wheel_model(kind):
+    """One driven wheel, no front axle, h = 0: the tractor is the single-wheel model --
+    bit for bit for the semi-empirical model (same floats, same order), to rounding for the
+    baselines (their predict_one computes W (GT/W - MR/W), the tractor GT - MR)."""
+    p = defaults()
+    wheel = build_model(p, kind)
+    tm = _one_wheel(p, p['tyre.load_kn'], kind)
+    exact = kind in ('constant', 'elliptic')
+    for s in np.linspace(0.0, 1.0, 41):
+        net, eff = wheel.predict_one(s)
+        P, te = tm.predict_one(s)
+        if exact:
+            assert (P, te) == (net, eff), s
+        else:
+            assert P == pytest.approx(net, rel=1e-12, abs=1e-9)
+            assert te == pytest.approx(eff, rel=1e-12, abs=1e-12)
+    s = np.linspace(0, 0.5, 11)
+    np.testing.assert_allclose(tm.net_traction(s), wheel.net_traction(s), rtol=1e-12)
+    np.testing.assert_allclose(tm.efficiency(s), wheel.efficiency(s), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize('kind', MODEL_KINDS)
+@pytest.mark.parametrize('balance', ['volume', 'load'])
+def test_every_model_kind_per_axle(kind, balance):
+    """Every wheel model works on each axle (the semi-empirical one with either deformation
+    and either balance: the load re-solves the contact with 'load'); the tabled pull agrees
+    with full solves at the exact loads within the tables' measured error."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': 0.02})
+    p['model.balance'] = balance
+    tm = build_tractor(p, v, kind)
+    assert tm.kind == kind
+    for name in ('front', 'rear'):
+        w = tm.wheel_model(name)
+        assert w.kind == kind and w.si.load == v[f'axle.{name}.static_load_kn'] * 1e3 / 2
+    err = sum(2 * e['net_n'] for e in tm.table_error().values())
+    for s in (0.05, 0.15, 0.3):
+        st, ex = tm.solve(s), tm.solve(s, exact=True)
+        assert math.isfinite(st.drawbar_pull) and st.drawbar_pull > 0
+        assert abs(st.drawbar_pull - ex.drawbar_pull) <= 1.5 * err + 1e-6
+        assert 0 < st.tractive_efficiency < 1
+
+
+def test_fixed_point_is_consistent_and_bounded():
+    """The converged pull P satisfies P = F(P): evaluating the axles at the loads it implies
+    gives P back; the rear gains what the front loses (P h / L)."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': 0.02})
+    tm = build_tractor(p, v)
+    for s in (0.02, 0.1, 0.3, 0.6):
+        st = tm.solve(s)
+        again = tm.solve(s, pull=st.drawbar_pull)
+        assert again.drawbar_pull == pytest.approx(st.drawbar_pull, abs=1e-5)
+        assert st.rear_load - 30e3 == pytest.approx(st.drawbar_pull * 0.5 / 2.5, abs=1e-5)
+        assert 15e3 - st.front_load == pytest.approx(st.drawbar_pull * 0.5 / 2.5, abs=1e-5)
+        assert 1 <= st.iterations <= 10
+        assert st.front.net_traction + st.rear.net_traction == pytest.approx(st.drawbar_pull)
+
+
+def test_fixed_point_that_does_not_converge_raises(monkeypatch):
+    p, v = params()
+    tm = build_tractor(p, v)
+    real = tm._evaluate
+    monkeypatch.setattr(tm, '_evaluate', lambda sr, sf, P, exact=False:
+                        (P + 1.0,) + real(sr, sf, P, exact)[1:])
+    with pytest.raises(ModelError, match='did not converge'):
+        tm.solve(0.1)
+
+
+def test_load_table_interpolation_error_bound():
+    """The load table (65 nodes over the transfer range) against full solves at every
+    interval midpoint and slips 0..1.  Measured on this tractor (a small front tyre on soft
+    soil, the worst case found; docs/tractor.md): net traction per wheel within 0.08 N
+    (semi-empirical) and 0.20 N (Wismer-Luth front), 8.4e-5 of the wheel's gross traction at
+    full slip at most.  The bounds, 0.4 N and 2e-4, are twice the largest measured value.
+    The error falls as 1/N^2 (linear interpolation): 33 nodes give ~4x more."""
+    p, v = params(**{'axle.front.driven': True})
+    for kind in MODEL_KINDS:
+        e65 = build_tractor(p, v, kind).table_error()
+        e33 = build_tractor(p, v, kind, nodes=33).table_error()
+        for name in ('front', 'rear'):
+            assert e65[name]['net_n'] < 0.4, (kind, name, e65[name])
+            assert e65[name]['relative'] < 2e-4, (kind, name, e65[name])
+            assert 3.0 < e33[name]['net_n'] / e65[name]['net_n'] < 5.0
+    # at the static wheel load the table is the wheel model itself
+    tm = build_tractor(p, v)
+    t = tm.tables['rear']
+    w = tm.wheel_model('rear')
+    for s in (0.0, 0.1, 0.4):
+        assert t.forces(s, 15e3)[:2] == w.forces_one(s)
+
+
+def test_no_transfer_and_undriven_front_without_wheels():
+    """h = 0: loads stay static whatever the pull; a front axle without wheels adds nothing."""
+    p, v = params(**{'vehicle.hitch_height_m': 0.0})
+    tm = build_tractor(p, v)
+    st = tm.solve(0.2)
+    assert (st.front_load, st.rear_load) == (15e3, 30e3)
+    assert st.iterations == 1
+    p, v = params(**{'axle.front.wheels': 0})
+    st = build_tractor(p, v).solve(0.2)
+    assert st.front.net_traction == 0.0 and math.isnan(st.front_slip)
+
+
+def test_vehicle_checks():
+    a = Axle(10e3, False, 2)
+    with pytest.raises(ModelError, match='rear axle must be driven'):
+        Vehicle(2.5, 0.5, 0.0, a, Axle(20e3, False, 2))
+    with pytest.raises(ModelError, match='wheelbase'):
+        Vehicle(0.0, 0.5, 0.0, a, Axle(20e3, True, 2))
+    v = Vehicle(2.5, 0.5, 0.02, a, Axle(20e3, True, 2))
+    assert v.axle_loads(1000.0) == (10e3 - 200.0, 20e3 + 200.0)
+    assert v.front_slip_from_lead(0.1) == pytest.approx(1 - 0.9 / 1.02)
+    assert v.weight == 30e3 and v.transfer_ratio == pytest.approx(0.2)
+
+
+def test_tractor_arrays_follow_the_slip_rules():
+    p, v = params()
+    tm = build_tractor(p, v)
+    assert isinstance(tm.net_traction(0.1), float)
+    out = tm.net_traction(np.array([[0.1, np.nan]]))
+    assert out.shape == (1, 2) and math.isnan(out[0, 1])
+    assert tm.net_traction(1.5) == tm.net_traction(1.0)
+    c = tm.curve(np.linspace(0, 0.5, 6))
+    rows = c.rows()
+    assert {'slip', 'front_slip', 'drawbar_pull_n', 'tractive_efficiency', 'front_load_n',
+            'rear_load_n', 'rear_net_traction_n', 'rear_gross_traction_n',
+            'rear_motion_resistance_n', 'front_net_traction_n'} <= set(rows[0])
+    assert isinstance(repr(tm), str) and isinstance(tm, TractorModel)

@@ -1,0 +1,169 @@
+"""The layers of docs/ARCHITECTURE.md, checked on every import statement of the package
+(module level and inside functions alike), with the standard library's ast.
+
+* the model imports no config, no I/O, no ROS (numpy and scipy only);
+* only the node (``estimator.node``) and the player (``playback.player``) import rclpy or ROS
+  message packages;
+* bagio is storage only (no signals, analysis, estimator);
+* no library module imports a CLI module;
+* no import cycle between modules.
+"""
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / 'tire_traction'
+ROS = ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'nav_msgs',
+       'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'std_msgs')
+
+#: layer -> the package layers it may import (besides itself and the standard library)
+ALLOWED = {
+    'errors': set(),
+    'resources': set(),
+    'model': {'errors'},
+    'config': {'errors', 'model'},
+    'bagio': {'errors'},
+    'signals': {'errors'},
+    'analysis': {'errors', 'model', 'config', 'signals', 'bagio'},
+    'synth': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
+    'estimator': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
+    'playback': {'errors', 'bagio', 'signals'},
+    'cli': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'synth', 'estimator',
+            'playback', 'resources'},
+}
+#: third-party packages a layer may import (besides numpy, scipy and the standard library)
+THIRD_PARTY = {
+    'model': set(),
+    'config': {'yaml'},
+    'signals': {'mcap', 'mcap_ros2', 'rosbags'},
+    'bagio': {'mcap', 'rosbags', 'yaml', 'zstandard', 'lz4'},
+    'analysis': {'tqdm'},
+}
+RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.playback.player'}
+
+
+def _modules():
+    out = {}
+    for p in sorted(PKG.rglob('*.py')):
+        rel = p.relative_to(PKG.parent).with_suffix('')
+        parts = list(rel.parts)
+        if parts[-1] == '__init__':
+            parts = parts[:-1]
+        out['.'.join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name, path):
+    """Every module an import statement in ``path`` names (absolute names)."""
+    tree = ast.parse(path.read_text(), str(path))
+    is_pkg = path.name == '__init__.py'
+    base = name.split('.') if is_pkg else name.split('.')[:-1]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                head = base[:len(base) - node.level + 1]
+                mod = '.'.join(head + ([node.module] if node.module else []))
+            else:
+                mod = node.module
+            found.add(mod)
+            for a in node.names:             # `from pkg import module`
+                if f'{mod}.{a.name}' in MODULES:
+                    found.add(f'{mod}.{a.name}')
+    return found
+
+
+IMPORTS = {n: _imports(n, p) for n, p in MODULES.items()}
+
+
+def _layer(mod):
+    parts = mod.split('.')
+    return parts[1] if len(parts) > 1 else ''
+
+
+def _internal(mods):
+    return {m for m in mods if m == 'tire_traction' or m.startswith('tire_traction.')}
+
+
+@pytest.mark.parametrize('mod', sorted(MODULES))
+def test_layer_imports(mod):
+    layer = _layer(mod)
+    if not layer:                    # tire_traction/__init__.py
+        assert not _internal(IMPORTS[mod]) - {'tire_traction'}
+        return
+    allowed = ALLOWED[layer] | {layer}
+    bad = sorted(m for m in _internal(IMPORTS[mod]) if _layer(m) not in allowed)
+    assert not bad, f'{mod} ({layer}) imports {bad}; allowed layers: {sorted(allowed)}'
+
+
+@pytest.mark.parametrize('mod', sorted(MODULES))
+def test_only_the_node_and_the_player_import_ros(mod):
+    ros = sorted(m for m in IMPORTS[mod] if m.split('.')[0] in ROS)
+    if mod in RCLPY_MODULES:
+        return
+    assert not ros, f'{mod} imports {ros}: only {sorted(RCLPY_MODULES)} may'
+
+
+@pytest.mark.parametrize('layer', sorted(THIRD_PARTY))
+def test_third_party_imports_per_layer(layer):
+    std = {'numpy', 'scipy'}
+    import sys
+    std |= set(sys.stdlib_module_names)
+    for mod in (m for m in MODULES if _layer(m) == layer):
+        ext = {m.split('.')[0] for m in IMPORTS[mod] if not m.startswith('tire_traction')}
+        bad = sorted(ext - std - THIRD_PARTY[layer])
+        assert not bad, f'{mod} imports {bad}'
+
+
+def test_no_library_module_imports_a_cli_module():
+    for mod, deps in IMPORTS.items():
+        if _layer(mod) != 'cli':
+            assert not [d for d in _internal(deps) if _layer(d) == 'cli'], mod
+
+
+def test_no_import_cycle():
+    graph = {m: {d for d in _internal(IMPORTS[m]) if d in MODULES and d != m} for m in MODULES}
+    # a package's __init__ re-exporting its own modules is not a dependency back
+    for m in graph:
+        graph[m] = {d for d in graph[m] if not m.startswith(d + '.')}
+    index, low, stack, on, sccs = {}, {}, [], set(), []
+    counter = [0]
+
+    def strong(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                sccs.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            strong(v)
+    assert not sccs, f'import cycles: {sccs}'
+
+
+def test_every_module_is_in_a_layer():
+    for mod in MODULES:
+        layer = _layer(mod)
+        assert layer == '' or layer in ALLOWED, f'{mod}: layer {layer!r} is not in ALLOWED'

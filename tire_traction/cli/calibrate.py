@@ -1,0 +1,140 @@
+"""``tire-traction calibrate BAG``: fit soil parameters to a recorded run (the library is
+:mod:`tire_traction.analysis.calibration`; see docs/beyond.md).
+
+Exit 0 also for an ill-posed fit (the warnings say so); 2 for bad input (bag, segmentation,
+parameters, unknown model or parameter name, ``--out`` exists without ``--force``).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from ..analysis.calibration import (CalibrationError, TractorPredictor, calibrate,
+                                    format_result, parameter_bounds, read_points,
+                                    write_params_yaml)
+from ..bagio import BagError
+from ..errors import AnalysisError, ModelError, ParameterError
+from ..model import MODEL_KINDS
+from .common import (add_run_arguments, error, load_model_params, run_topics,
+                     segmentation_config, strip_ros_args, warn)
+from .replay import vehicle_header, vehicle_setup
+
+__all__ = ["main"]
+
+PROG = "tire-traction calibrate"
+
+
+def _parser():
+    ap = argparse.ArgumentParser(
+        prog=PROG,
+        description="Fit model parameters (soil values) to a recorded run by weighted least "
+                    "squares; print the fitted values with 95 %% confidence intervals, the "
+                    "goodness of fit before / after and leave-one-pass-out; write a ROS 2 "
+                    "params YAML the estimator node takes as is. Exit 0 also for an "
+                    "ill-posed fit (warnings say so); 2 for bad input. See docs/beyond.md.")
+    ap.add_argument("bag", help="rosbag2 directory or .mcap file (as for tire-traction replay)")
+    ap.add_argument("--model", default="elliptic", choices=list(MODEL_KINDS),
+                    help="model to calibrate (default elliptic)")
+    ap.add_argument("--fit", metavar="LIST", default=None,
+                    help="comma-separated parameters to fit (default: "
+                         "soil.cohesion_kpa,soil.shear_modulus_m for constant/elliptic, "
+                         "soil.cone_index_kpa for brixius/wismer_luth)")
+    ap.add_argument("--params", metavar="FILE",
+                    help="starting parameters (ROS 2 params YAML; with vehicle.kind: tractor "
+                         "the tractor's drawbar pull is fitted, docs/tractor.md)")
+    ap.add_argument("--out", metavar="FILE", help="write the fitted parameters as ROS 2 "
+                                                  "params YAML")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    ap.add_argument("--no-cv", action="store_true",
+                    help="skip the leave-one-pass-out cross-validation")
+    ap.add_argument("--online", action="store_true",
+                    help="run the node's online identification over the bag in stamp order "
+                         "and report how its estimate converges (docs/identification.md)")
+    ap.add_argument("--json", metavar="OUT", help="--online: write the final estimate, the "
+                                                  "optimal slip and the history as JSON")
+    ap.add_argument("--plot", metavar="PNG", help="--online: draw each estimate with its "
+                                                  "interval against time, the offline fit "
+                                                  "as a line")
+    ap.add_argument("--window", type=float, metavar="S", default=None,
+                    help="--online: identify.window_s [s] (default: the params file's, "
+                         "else 1800)")
+    add_run_arguments(ap)
+    return ap
+
+
+def main(argv=None) -> int:
+    argv = strip_ros_args(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if args.online:
+        from .calibrate_online import run
+        return run(args, PROG, argv)
+    if args.json or args.plot or args.window is not None:
+        return error(PROG, "--json, --plot and --window go with --online")
+    if args.out and os.path.exists(args.out) and not args.force:
+        return error(PROG, f"--out {args.out} exists (use --force to overwrite)")
+    names = None
+    if args.fit is not None:
+        names = [s.strip() for s in args.fit.split(",") if s.strip()]
+        for nm in names:
+            try:
+                parameter_bounds(nm)
+            except CalibrationError as exc:
+                return error(PROG, f"--fit: {exc}")
+    try:
+        params = load_model_params(args.params)
+        setup = vehicle_setup(args, argv)     # vehicle.kind: tractor -> the tractor level
+    except (ParameterError, OSError) as exc:
+        return error(PROG, f"parameters: {exc}")
+
+    try:
+        cfg = segmentation_config(args)
+        t = run_topics(args)
+        pts, seg, info = read_points(args.bag, cfg, t.wheel, t.ground, t.force, t.joints)
+    except (BagError, AnalysisError) as exc:
+        return error(PROG, f"{args.bag}: {exc}", getattr(exc, "warnings", ()))
+    except OSError as exc:
+        return error(PROG, f"{args.bag}: {exc}")
+    for w in list(info.warnings) + list(seg.warnings):
+        warn(PROG, w)
+
+    try:
+        predictor = (TractorPredictor(params, setup["vehicle"], args.model)
+                     if setup is not None else None)
+        res = calibrate(pts, params, args.model, names, cross_validate=not args.no_cv,
+                        predictor=predictor)
+    except (CalibrationError, ParameterError, ModelError) as exc:
+        return error(PROG, str(exc))
+    if setup is not None:
+        print(vehicle_header(setup, args.params))
+    print(f"{info.path}: {len(seg.passes)} pass(es), {len(pts)} usable")
+    print(format_result(res))
+    for w in res.warnings:
+        warn(PROG, w)
+    if args.out:
+        head = [f"tire-traction calibrate {info.path} --model {res.model} --fit "
+                f"{','.join(res.fit_names)}" + (f" --params {args.params}" if args.params else ""),
+                f"{len(pts)} passes; chi2 = {res.chi2:.4g}, dof = {res.dof}; net traction "
+                f"RMSD {res.after['rmsd'] / 1e3:.3f} kN fitted"
+                + (f", {res.cross_validated['rmsd'] / 1e3:.3f} kN leave-one-out"
+                   if res.cross_validated else ""),
+                "ILL-POSED FIT -- do not trust the fitted values blindly:" if res.ill_posed
+                else "well-posed fit"]
+        head += [f"  {w}" for w in res.warnings]
+        if setup is not None:
+            head.insert(1, "tractor level: the drawbar pull of the tractor (vehicle.* and "
+                           "axle.* below, unchanged) against the drawbar force")
+        write_params_yaml(args.out, res, head)
+        if setup is not None:
+            from ..config.vehicle import vehicle_yaml_lines
+            with open(args.out, "a") as fh:
+                fh.write("\n".join(vehicle_yaml_lines(setup["vehicle"])) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""What the command-line front ends share: ROS argument stripping, the run options of
+replay / calibrate / estimate, output-path checks, JSON conversion, one-line errors."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
+           "run_topics", "check_outputs", "jsonable", "error", "warn", "load_model_params"]
+
+
+def strip_ros_args(argv):
+    """Remove ``--ros-args ... [--]`` sections (ROS 2 launch/run conventions)."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--ros-args":
+            i += 1
+            while i < len(argv) and argv[i] != "--":
+                i += 1
+            i += 1  # skip the closing '--' if present
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
+def parse_trim(text):
+    """``'5'`` or ``'5s'`` -> (5.0 s, 0.0); ``'10%'`` -> (0.0, 0.10 of the pass at each end)."""
+    t = str(text).strip()
+    try:
+        if t.endswith("%"):
+            frac = float(t[:-1]) / 100.0
+            if not 0 <= frac < 0.5:
+                raise ValueError
+            return 0.0, frac
+        sec = float(t[:-1] if t.endswith("s") else t)
+        if not sec >= 0:
+            raise ValueError
+        return sec, 0.0
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid --trim {text!r}: seconds (e.g. 5 or 5s) or a percentage below 50 "
+            "(e.g. 10%)") from None
+
+
+def add_run_arguments(ap, segmentation: bool = True) -> None:
+    """The options that say how a run is read (topics, namespace, joints, rolling radius)
+    and, with ``segmentation``, cut into passes (n_i, trim, thresholds)."""
+    ap.add_argument("--wheel-topic", default="wheel_speed",
+                    help="JointState [rad/s] or TwistStamped [m/s] (default wheel_speed, "
+                         "resolved in --namespace)")
+    ap.add_argument("--ground-speed-topic", default="ground_speed",
+                    help="TwistStamped or Odometry [m/s] (default ground_speed)")
+    ap.add_argument("--force-topic", default="drawbar_force",
+                    help="WrenchStamped force.x [N] (default drawbar_force)")
+    ap.add_argument("--namespace", default="", metavar="NS",
+                    help="namespace of the relative topic names (default: none, i.e. '/')")
+    ap.add_argument("--joint", default=None, metavar="NAME[,NAME]",
+                    help="JointState joint(s) of the driven wheel(s); their mean speed is "
+                         "used (default: every joint, whose speeds must agree within 1 %%)")
+    ap.add_argument("--rolling-radius", type=float, default=0.79, metavar="M",
+                    help="rolling radius r in s = 1 - v/(omega r) [m] (default 0.79)")
+    if not segmentation:
+        return
+    ap.add_argument("--windows", type=int, default=9, metavar="N",
+                    help="measurements per pass, n_i (default 9)")
+    ap.add_argument("--trim", type=parse_trim, default=(5.0, 0.0), metavar="S|P%",
+                    help="cut at both ends of each pass: seconds (default 5) or a percentage "
+                         "of the pass (e.g. 10%%)")
+    ap.add_argument("--force-threshold", type=float, default=500.0, metavar="N",
+                    help="plough working at or above this drawbar force [N] (default 500)")
+    ap.add_argument("--min-speed", type=float, default=0.2, metavar="M/S",
+                    help="tractor moving at or above this ground speed [m/s] (default 0.2)")
+
+
+def run_topics(args):
+    """The :class:`~tire_traction.analysis.runs.RunTopics` of the run options."""
+    from ..analysis.runs import RunTopics
+    return RunTopics.make(args.wheel_topic, args.ground_speed_topic, args.force_topic,
+                          args.joint, args.namespace)
+
+
+def segmentation_config(args):
+    """The :class:`~tire_traction.analysis.segmentation.SegmentationConfig` of the run
+    options, validated (AnalysisError naming the option)."""
+    from ..analysis.segmentation import SegmentationConfig
+    return SegmentationConfig(windows=args.windows, trim_s=args.trim[0],
+                              trim_fraction=args.trim[1],
+                              force_threshold_n=args.force_threshold,
+                              min_speed_m_s=args.min_speed,
+                              rolling_radius_m=args.rolling_radius).validate()
+
+
+def load_model_params(path=None, overrides=None) -> dict:
+    """Defaults, updated from a params file (a node params file works too) and overrides,
+    validated; ParameterError (one line, file and line) otherwise."""
+    from ..config import defaults, model_parameters_from_file, validate
+    p = defaults()
+    if path:
+        p.update(model_parameters_from_file(path))
+    if overrides:
+        p.update(overrides)
+    return validate(p)
+
+
+def check_outputs(options: dict, force: bool):
+    """``options`` {option name: path or None}: an error message if a path exists (without
+    ``force``) or two are the same, else None."""
+    for opt, p in options.items():
+        if p and os.path.exists(p) and not force:
+            return f"--{opt} {p} exists (use --force to overwrite)"
+    outs = [p for p in options.values() if p]
+    if len(set(map(os.path.abspath, outs))) != len(outs):
+        return f"{', '.join('--' + o for o in options)} must be different files"
+    return None
+
+
+def jsonable(x):
+    """NaN/inf -> None, numpy scalars -> Python, recursively."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return jsonable(x.item())
+    return x
+
+
+def error(prog: str, msg, warnings=()) -> int:
+    """Print the warnings that explain an error, then ``prog: error: msg``; return 2."""
+    for w in warnings:
+        warn(prog, w)
+    print(f"{prog}: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def warn(prog: str, msg) -> None:
+    print(f"{prog}: warning: {msg}", file=sys.stderr)

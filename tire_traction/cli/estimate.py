@@ -1,0 +1,103 @@
+"""``tire-traction estimate BAG [--params FILE] [--out DIR] [--force]`` /
+``ros2 run tire_traction estimate BAG``: run the estimator over a recorded run and write what
+the live node would have logged (:mod:`tire_traction.estimator.offline`).
+
+The params file is the node's (``config/u650_sandy_loam.yaml``, or a calibrated one): model
+parameters and node parameters alike.  Exit 0 when the log was written; 2 for bad input
+(missing topic, wrong type, unreadable bag, bad parameters, ``--out`` exists without
+``--force``).
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from .common import error, strip_ros_args, warn
+
+__all__ = ["main"]
+
+PROG = "tire-traction estimate"
+
+
+def _parser():
+    ap = argparse.ArgumentParser(
+        prog=PROG,
+        description="Run the estimator core over a recorded run (in header-stamp order) and "
+                    "write a rosbag2 MCAP directory with the inputs, every output the live "
+                    "node would have published (same topics, types, stamps, values) and "
+                    "/diagnostics. See docs/node.md.")
+    ap.add_argument("bag", help="rosbag2 directory (mcap or sqlite3) or a .mcap file")
+    ap.add_argument("--params", metavar="FILE",
+                    help="ROS 2 params YAML of the node (model and node parameters)")
+    ap.add_argument("--out", metavar="DIR",
+                    help="output rosbag2 directory (default ./<bag name>_estimate)")
+    ap.add_argument("--namespace", default="", metavar="NS",
+                    help="namespace the node would run in: resolves its relative input "
+                         "topics and names its outputs (default: none)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out")
+    ap.add_argument("--quiet", action="store_true", help="no summary")
+    return ap
+
+
+def main(argv=None) -> int:
+    argv = strip_ros_args(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    from ..bagio import BagError
+    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
+                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
+    from ..errors import ConfigurationError, ParameterError
+    from ..estimator.offline import estimate_bag
+
+    out = Path(args.out or f"{Path(args.bag).resolve().name}_estimate")
+    if out.exists():
+        if not args.force:
+            return error(PROG, f"--out {out} exists (use --force to replace it)")
+        shutil.rmtree(out) if out.is_dir() else out.unlink()
+    try:
+        params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
+        if args.params:
+            from ..config.params_file import NODE_FILE_NAMES
+            found = load_params_file(args.params, NODE_NAME, known=NODE_FILE_NAMES)
+            params.update({k: v for k, v in found.items()
+                           if k in PARAMETERS or k in NODE_PARAMETERS
+                           or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
+        params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
+    except (ParameterError, OSError) as exc:
+        return error(PROG, f"parameters: {exc}")
+    t0 = time.perf_counter()
+    try:
+        res = estimate_bag(args.bag, params, out, namespace=args.namespace,
+                           progress=sys.stderr.isatty())
+    except BagError as exc:   # the reader's warnings explain it: printed first
+        return error(PROG, exc, getattr(exc, "warnings", ()))
+    except ConfigurationError as exc:
+        return error(PROG, f"parameters: {exc}")
+    except OSError as exc:
+        return error(PROG, f"{args.bag}: {exc}")
+    dt = time.perf_counter() - t0
+    for w in res.warnings:
+        warn(PROG, w)
+    if not args.quiet:
+        n_in = sum(res.inputs.values())
+        print(f"{PROG}: {args.bag}: {n_in} input messages in {dt:.2f} s "
+              f"({n_in / max(dt, 1e-9):,.0f} msg/s) -> {res.path}")
+        for t, n in res.inputs.items():
+            print(f"  in  {t}: {n}")
+        for t, n in res.outputs.items():
+            print(f"  out {t}: {n}")
+        if res.core is not None and res.core.model is None:
+            print(f"  (no predictions: {res.core.model_error})")
+        soil = res.core.soil if res.core is not None else None
+        if soil is not None and soil.current is not None:
+            print(f"  soil identification: {soil.current.diagnostic()[1]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

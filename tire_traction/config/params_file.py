@@ -1,0 +1,158 @@
+"""ROS 2 params YAML files: the same file for the node and for every command.
+
+::
+
+    /**:
+      ros__parameters:
+        soil:
+          k: 55.0          # nested keys ...
+        tyre.load_kn: 11.75  # ... or dotted keys, both accepted
+
+Unknown names, malformed YAML and unreadable files raise
+:class:`~tire_traction.errors.ParameterError` naming the file and the line.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..errors import ParameterError
+from .identify import IDENTIFY_PARAMETERS
+from .node import NODE_NAME, NODE_PARAMETERS
+from .parameters import PARAMETERS, unknown_message
+from .vehicle import VEHICLE_PARAMETERS
+
+__all__ = ["flatten", "load_params_file", "model_parameters_from_file", "read_params_yaml",
+           "ROS_STANDARD_PARAMETERS", "vehicle_parameters_from_file", "NODE_FILE_NAMES",
+           "identify_parameters_from_file"]
+
+#: parameters every rclpy node has (accepted in a node params file)
+ROS_STANDARD_PARAMETERS = ("use_sim_time", "start_type_description_service")
+#: the non-model names a node params file may hold (node, vehicle and ROS-standard ones)
+NODE_FILE_NAMES = frozenset(NODE_PARAMETERS) | frozenset(VEHICLE_PARAMETERS) | frozenset(
+    ROS_STANDARD_PARAMETERS) | frozenset(IDENTIFY_PARAMETERS)
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts -> dotted names, as ROS 2 does for params YAML."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def load_params_file(path: str | Path, node_name: str | None = None, *,
+                     known: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Read a ROS 2 params YAML file and return the flat ``{name: value}`` it sets.
+
+    Takes the ``/**`` section and, when ``node_name`` is given, that node's section (its
+    values win).  Names outside :data:`PARAMETERS` and ``known`` (extra names a caller
+    accepts, such as the node's topic parameters) are an error naming the parameter and the
+    line; a malformed file is an error naming the line.  Values are not range-checked here:
+    pass the result to :func:`validate`.
+    """
+    path = Path(path)
+    data, doc = read_params_yaml(path)
+    lines = _key_lines(doc)
+    sections = [k for k in ("/**", node_name, f"/{node_name}" if node_name else None) if k]
+    found: dict[str, Any] = {}
+    matched = False
+    for section in sections:
+        body = data.get(section)
+        if body is None:
+            continue
+        matched = True
+        if not isinstance(body, dict) or "ros__parameters" not in body:
+            raise ParameterError(
+                f"params file {path} line {lines.get((section,), '?')}: section {section!r} "
+                f"has no 'ros__parameters'")
+        for name, value in flatten(body["ros__parameters"] or {}).items():
+            if name not in PARAMETERS and (known is None or name not in known):
+                line = lines.get((section, "ros__parameters", *name.split(".")), None)
+                if line is None:
+                    line = lines.get((section, "ros__parameters", name), "?")
+                raise ParameterError(
+                    f"params file {path} line {line}: "
+                    f"{unknown_message(name, list(PARAMETERS) + list(known or ()))}", name)
+            found[name] = value
+    if not matched:
+        raise ParameterError(
+            f"params file {path}: no '/**' section"
+            + (f" and no {node_name!r} section" if node_name else "")
+            + f" (found: {', '.join(map(str, data))})")
+    return found
+
+
+def model_parameters_from_file(path: str | Path) -> dict[str, Any]:
+    """The model parameters a params file sets -- the file may be the node's own
+    (``config/u650_sandy_loam.yaml``): its node-only names (topics, ``log_dir``,
+    ``use_sim_time``, ...) and the vehicle parameters (``vehicle.*``, ``axle.*``:
+    :func:`vehicle_parameters_from_file`) are accepted and left out, any other name is an
+    error naming it and its line.  Used by ``tire-traction model|replay|calibrate
+    --params``."""
+    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    return {k: v for k, v in found.items() if k in PARAMETERS}
+
+
+def vehicle_parameters_from_file(path: str | Path) -> dict[str, Any]:
+    """The vehicle parameters (``vehicle.*``, ``axle.*``; :mod:`.vehicle`) a params file
+    sets, not validated (pass them to ``validate_vehicle``); the file is checked as by
+    :func:`model_parameters_from_file`."""
+    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    return {k: v for k, v in found.items() if k in VEHICLE_PARAMETERS}
+
+
+def identify_parameters_from_file(path: str | Path) -> dict[str, Any]:
+    """The ``identify.*`` / ``advice.*`` values (:mod:`.identify`) a params file sets, not
+    validated (pass them to ``identify_settings``); the file is checked as by
+    :func:`model_parameters_from_file`."""
+    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    return {k: v for k, v in found.items() if k in IDENTIFY_PARAMETERS}
+
+
+def read_params_yaml(path: str | Path):
+    """Read a params YAML file: ``(data, composed document)``; :class:`ParameterError`
+    naming the file (and the line) when it is unreadable, malformed or not a mapping."""
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"cannot read params file {path}: {exc.strerror or exc}") from None
+    try:
+        doc = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ParameterError(f"params file {path}{where}: malformed YAML: {problem}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(
+            f"params file {path}: expected '/**: ros__parameters: ...' at the top level")
+    return data, doc
+
+
+def _key_lines(node, prefix=()) -> dict[tuple, int]:
+    """Map key paths of a composed YAML document to 1-based line numbers."""
+    import yaml
+
+    out: dict[tuple, int] = {}
+    if isinstance(node, yaml.MappingNode):
+        for knode, vnode in node.value:
+            key = knode.value
+            parts = tuple(str(key).split(".")) if prefix[-1:] == ("ros__parameters",) or (
+                len(prefix) > 2) else (str(key),)
+            path = prefix + parts
+            out[path] = knode.start_mark.line + 1
+            if len(parts) > 1:
+                out[prefix + (str(key),)] = knode.start_mark.line + 1
+            out.update(_key_lines(vnode, path))
+    return out
+
+

@@ -1,0 +1,732 @@
+"""The live estimator node ``tire_traction_estimator`` (``ros2 run tire_traction estimator``).
+
+A thin rclpy shell around :class:`tire_traction.estimator.core.EstimatorCore`: it declares
+the parameters, subscribes to wheel speed, ground speed and drawbar force (raw CDR,
+sensor-data QoS by default), hands every message to the core with its receipt time, and
+publishes (and logs to MCAP) what the core emits.  Topics, parameters and diagnostics:
+docs/node.md.  ``main()`` is :mod:`tire_traction.estimator.main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from typing import Any, Dict, List, Optional
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..config import (IDENTIFY_NODE_TABLE, IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS,
+                      PARAMETERS, ROS_STANDARD_PARAMETERS, VEHICLE_PARAMETERS,
+                      identify_settings, is_tractor, load_params_file, read_params_yaml,
+                      unknown_message)
+from ..errors import ConfigurationError, ModelError, ParameterError
+from .core import INPUTS, EstimatorCore
+from .outputs import OUTPUTS, make_emitters, make_packers, outputs_for
+
+__all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMETERS',
+           'make_executor', 'diagnostic_array']
+
+_LEVEL_BYTES = (b'\x00', b'\x01', b'\x02', b'\x03')
+
+
+def _ros_type(cls) -> str:
+    """'sensor_msgs/msg/JointState' for the message class."""
+    mod = cls.__module__.split('.')
+    return f'{mod[0]}/msg/{cls.__name__}'
+
+
+def _message_class(msgtype: str):
+    import importlib
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def diagnostic_array(statuses, stamp, prefix: str, hardware_id: str):
+    """A ``DiagnosticArray`` of the core's ROS-free statuses (names ``prefix: name``)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    for s in statuses:
+        arr.status.append(DiagnosticStatus(
+            level=_LEVEL_BYTES[s.level], name=f'{prefix}: {s.name}', message=s.message,
+            hardware_id=hardware_id,
+            values=[KeyValue(key=k, value=str(v)) for k, v in s.values]))
+    return arr
+
+
+class TractionEstimator(Node):
+    """Live slip, predicted and measured net traction and efficiency, MCAP log, diagnostics.
+
+    Constructible with any ``rclpy.node.Node`` keyword argument (``context=``,
+    ``parameter_overrides=``, ``namespace=``).  Raises :class:`ConfigurationError` for an
+    unknown parameter override or a string parameter outside its choices.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._own_rejection = False
+        self._pending = None
+        self._writer = None
+        self._declare_all()
+        g = self._pget
+        names = list(PARAMETERS) + list(NODE_PARAMETERS) + list(IDENTIFY_PARAMETERS)
+        params = {n: self.get_parameter(n).value for n in names}
+        params.update(self._vehicle_values())
+        self._check_dependencies(params)
+
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        qos = QoSProfile(history=qos_profile_sensor_data.history, depth=int(g('qos_depth')),
+                         reliability=(ReliabilityPolicy.RELIABLE
+                                      if g('qos_reliability') == 'reliable'
+                                      else ReliabilityPolicy.BEST_EFFORT),
+                         durability=qos_profile_sensor_data.durability)
+        self._in_qos = qos
+        out_qos = QoSProfile(depth=int(g('output_qos_depth')))
+        self._out_qos = out_qos
+        # the topics, resolved in the node's namespace (relative defaults)
+        topics = {k: self.resolve_topic_name(g(f'{k}_topic')) for k in INPUTS}
+        self._topics = topics
+
+        # publishers, one per output (the tractor's too with vehicle.kind: tractor; those of
+        # identify.enabled / advice.enabled when enabled, also later, live)
+        self._pubs = {}
+        self._tractor = is_tractor(params)
+        for key, spec in outputs_for(self._tractor, self._features(params)).items():
+            self._pubs[key] = self.create_publisher(_message_class(spec.msgtype), spec.topic,
+                                                    out_qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+
+        # logging (before the core: the inputs' channels are needed by the callbacks)
+        self._ch: Dict[str, int] = {}
+        self._log_reason = 'log_enabled is false'
+        if g('log_enabled'):
+            self._start_log(topics)
+        w = self._writer
+        log = w.write if w is not None else None
+        packers = make_packers(g('frame_id'))
+        emit = make_emitters(packers, {k: p.publish for k, p in self._pubs.items()}, log,
+                             self._ch)
+        for key, spec in OUTPUTS.items():      # a few per minute: looked up when emitted
+            if spec.feature:
+                emit[key] = self._feature_emitter(key, packers[key])
+
+        self._clock = self.get_clock()
+        self._sim = bool(g('use_sim_time'))
+        self._set_now(self._sim)
+        try:
+            self.core = EstimatorCore(params, emit, topics)
+        except ConfigurationError as exc:   # e.g. tractor mode without axle.rear.joints
+            self.close_log()
+            self._refuse(str(exc))
+        if self.core.model is None:
+            self.get_logger().error(f'model parameters rejected at start-up: '
+                                    f'{self.core.model_error}; no predictions until a valid '
+                                    'set is given')
+
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        # subscriptions: raw CDR, handed to the core with the receipt time
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        types = self.core.input_types
+        core = self.core
+        now = self._now_ns
+        self._subs = {}
+        for key, handler in (('wheel_speed', core.wheel), ('ground_speed', core.ground),
+                             ('drawbar_force', core.force)):
+            ch = self._ch.get(key, -1)
+            if w is not None and ch >= 0:
+                def cb(raw, _h=handler, _ch=ch, _w=w.write):
+                    t = now()
+                    _w(_ch, raw, t)
+                    _h(raw, t)
+            else:
+                def cb(raw, _h=handler):
+                    _h(raw, now())
+            ev = SubscriptionEventCallbacks(
+                incompatible_qos=lambda info, _k=key: self._incompatible(_k, info))
+            self._subs[key] = self.create_subscription(
+                _message_class(types[key]), topics[key], cb, qos, raw=True,
+                event_callbacks=ev)
+
+        from rclpy.clock import Clock, ClockType
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diag_timer = self.create_timer(float(g('diagnostics_period_s')),
+                                             self._publish_diagnostics, clock=steady)
+        self._jump_handle = None
+        self._watch_jumps()
+        self.get_logger().info(
+            f'estimating from {topics["wheel_speed"]} ({types["wheel_speed"]}), '
+            f'{topics["ground_speed"]} ({types["ground_speed"]}), {topics["drawbar_force"]}; '
+            f'model {"solved" if self.core.model is not None else "NOT solved"}; '
+            f'log {w.path if w is not None and w.ok else self._log_reason}')
+
+    # ------------------------------------------------------------------ identify, advice
+    @staticmethod
+    def _features(params) -> List[str]:
+        """The optional output features enabled by ``params``: 'identify', 'advice'."""
+        try:
+            ident, advice = identify_settings(params)
+        except ParameterError:
+            return []
+        return [f for f, on in (('identify', ident.enabled), ('advice', advice.enabled)) if on]
+
+    def _feature_emitter(self, key: str, pack):
+        """Emitter of an optional output (``~/soil_estimate``, ``~/optimal_slip``): its
+        publisher and log channel may be created later (enabled live)."""
+        def emit(stamp_ns, receipt_ns, *values):
+            b = pack(stamp_ns, *values)
+            w = self._writer
+            ch = self._ch.get(key, -1)
+            if w is not None and ch >= 0:
+                w.write(ch, b, receipt_ns)
+            pub = self._pubs.get(key)
+            if pub is not None:
+                pub.publish(b)
+        return emit
+
+    def _ensure_feature_outputs(self) -> None:
+        """Publishers (and log channels) of the optional outputs enabled now."""
+        params = {n: self._pget(n) for n in IDENTIFY_PARAMETERS}
+        for key, spec in outputs_for(self._tractor, self._features(params)).items():
+            if key in self._pubs:
+                continue
+            pub = self.create_publisher(_message_class(spec.msgtype), spec.topic,
+                                        self._out_qos)
+            self._pubs[key] = pub
+            w = self._writer
+            if w is not None and w.ok:
+                self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
+                                            qos=self._out_qos)
+
+    def _declare_identify(self, overrides) -> None:
+        """``identify.*`` / ``advice.*`` (docs/identification.md §2).  ``identify.parameters``
+        is a string array: rclpy cannot type an empty ``[]`` default, so it is declared by
+        type and set to ``[]`` when no override gives it."""
+        from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+        for name, (default, text, rng, ro, _choices) in IDENTIFY_NODE_TABLE.items():
+            spec = IDENTIFY_PARAMETERS[name]
+            d = ParameterDescriptor(name=name, description=text, read_only=ro)
+            if spec.type is bool:
+                d.type = ParameterType.PARAMETER_BOOL
+                self.declare_parameter(name, default, d)
+            elif spec.type is list:
+                d.type = ParameterType.PARAMETER_STRING_ARRAY
+                d.additional_constraints = ('model parameter names (soil.cohesion_kpa, ...); '
+                                            "[] = the model's default fit")
+                p = overrides.get(name)
+                if p is not None and p.type_ != Parameter.Type.STRING_ARRAY:
+                    v = p.value
+                    v = ([x.strip() for x in v.split(',') if x.strip()]
+                         if isinstance(v, str) else [str(x) for x in (v or [])])
+                    overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
+                self.declare_parameter(name, Parameter.Type.STRING_ARRAY, d)
+                if name not in overrides:
+                    self.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY,
+                                                   list(default))])
+            else:
+                d.type = ParameterType.PARAMETER_DOUBLE
+                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
+                                                             to_value=float(rng[1]), step=0.0)]
+                d.additional_constraints = (f'allowed [{rng[0]:g}, {rng[1]:g}]'
+                                            + (f' {spec.unit}' if spec.unit != '-' else ''))
+                self._coerce_override(overrides, name, float)
+                self.declare_parameter(name, default, d)
+
+    def finish(self) -> None:
+        """The inputs end (the node stops): the online identifier closes its open pass and
+        publishes (and logs) its last ``~/soil_estimate``; called once, before the log closes."""
+        if getattr(self, '_finished', False) or getattr(self, 'core', None) is None:
+            return
+        self._finished = True
+        try:
+            self.core.finish(self._now())
+        except Exception as exc:        # never in the way of a clean shutdown
+            self.get_logger().error(f'identification finish failed: {exc}')
+
+    # ------------------------------------------------------------------ parameters
+    def _declare_all(self) -> None:
+        from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                        ParameterType)
+        overrides = getattr(self, '_parameter_overrides', {})
+        for name, spec in PARAMETERS.items():
+            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
+                    else spec.description)
+            d = ParameterDescriptor(name=name, description=desc)
+            if spec.type is str:
+                d.type = ParameterType.PARAMETER_STRING
+                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+            else:
+                d.type = ParameterType.PARAMETER_DOUBLE
+                lo = -math.inf if spec.min_value is None else float(spec.min_value)
+                hi = math.inf if spec.max_value is None else float(spec.max_value)
+                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi,
+                                                             step=0.0)]
+                d.additional_constraints = f'allowed {spec.range_text()}'
+                self._coerce_override(overrides, name, float)
+            self.declare_parameter(name, spec.default, d)
+        for name, (default, text, rng, ro, choices) in NODE_PARAMETERS.items():
+            d = ParameterDescriptor(name=name, description=text, read_only=ro)
+            if isinstance(default, bool):
+                d.type = ParameterType.PARAMETER_BOOL
+            elif isinstance(default, int):
+                d.type = ParameterType.PARAMETER_INTEGER
+                if rng:
+                    d.integer_range = [IntegerRange(from_value=int(rng[0]),
+                                                    to_value=int(rng[1]), step=0)]
+            elif isinstance(default, float):
+                d.type = ParameterType.PARAMETER_DOUBLE
+                if rng:
+                    d.floating_point_range = [FloatingPointRange(
+                        from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
+                self._coerce_override(overrides, name, float)
+            else:
+                d.type = ParameterType.PARAMETER_STRING
+                if choices:
+                    d.additional_constraints = 'one of: ' + ', '.join(choices)
+            self.declare_parameter(name, default, d)
+            if choices and self.get_parameter(name).value not in choices:
+                self._refuse(f'parameter {name} = {self.get_parameter(name).value!r} is not '
+                             f'one of {", ".join(choices)}')
+        self._declare_vehicle(overrides)
+        self._declare_identify(overrides)
+        # rclpy ignores overrides of undeclared parameters (a typo in a params file would go
+        # unnoticed and the default would run): refuse to start, naming the parameter
+        unknown = sorted(n for n in overrides if not self.has_parameter(n))
+        if unknown:
+            known = (list(PARAMETERS) + list(NODE_PARAMETERS) + list(VEHICLE_PARAMETERS)
+                     + list(IDENTIFY_PARAMETERS))
+            parts = [unknown_message(n, known).replace('unknown parameter ', '')
+                     for n in unknown]
+            self._refuse(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
+                         f'{", ".join(parts)} for node {self.get_name()}')
+
+    def _declare_vehicle(self, overrides) -> None:
+        """The vehicle parameters (docs/tractor.md): unset ones (``axle.*.tyre.*``,
+        ``axle.*.rolling_radius_m``, ``axle.*.joints``) are declared with their type and no
+        value (rclpy's "not set")."""
+        from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                        ParameterType)
+        from rclpy.parameter import Parameter
+        types = {'double': (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
+                 'integer': (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
+                 'bool': (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
+                 'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
+                 'string_array': (ParameterType.PARAMETER_STRING_ARRAY,
+                                  Parameter.Type.STRING_ARRAY)}
+        for name, spec in VEHICLE_PARAMETERS.items():
+            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
+                    else spec.description)
+            ros_type, py_type = types[spec.type]
+            d = ParameterDescriptor(name=name, description=desc, type=ros_type,
+                                    read_only=spec.read_only)
+            if spec.choices:
+                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+            elif spec.type == 'double':
+                lo = -math.inf if spec.min_value is None else float(spec.min_value)
+                hi = math.inf if spec.max_value is None else float(spec.max_value)
+                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi,
+                                                             step=0.0)]
+                d.additional_constraints = f'allowed {spec.range_text()}'
+                self._coerce_override(overrides, name, float)
+            elif spec.type == 'integer':
+                d.integer_range = [IntegerRange(from_value=int(spec.min_value),
+                                                to_value=int(spec.max_value), step=0)]
+            self.declare_parameter(name, py_type if spec.default is None else spec.default, d)
+
+    def _vehicle_values(self) -> Dict[str, Any]:
+        """The vehicle parameters that are set (unset ones are left out: they inherit)."""
+        from rclpy.exceptions import ParameterUninitializedException
+        out = {}
+        for name in VEHICLE_PARAMETERS:
+            try:
+                out[name] = self.get_parameter(name).value
+            except ParameterUninitializedException:
+                continue
+        return out
+
+    def _refuse(self, message: str) -> None:
+        """Log, destroy the half-built node and raise :class:`ConfigurationError`."""
+        self.get_logger().error(message)
+        Node.destroy_node(self)
+        raise ConfigurationError(message)
+
+    def _check_dependencies(self, params) -> None:
+        """Fail loudly at start when a package the configuration needs is missing (rosdep
+        installs only what package.xml lists; a missing one would stop logging silently)."""
+        need = []
+        if params.get('log_enabled'):
+            need += [('mcap', 'python3-mcap'), ('rosbags', 'rosbags (pip)')]
+            comp = params.get('log_compression')
+            if comp == 'zstd':
+                need.append(('zstandard', 'python3-zstandard'))
+            elif comp == 'lz4':
+                need.append(('lz4', 'python3-lz4'))
+        need += [('mcap_ros2', 'mcap-ros2-support (pip)')]
+        import importlib.util
+        missing = [(m, key) for m, key in need if importlib.util.find_spec(m) is None]
+        if missing:
+            self._refuse('missing Python package(s) this configuration needs: '
+                         + ', '.join(f'{m} (install: {key})' for m, key in missing)
+                         + '; or run with -p log_enabled:=false')
+
+    @staticmethod
+    def _coerce_override(overrides, name, typ) -> None:
+        """A params file's ``k: 55`` (integer) for a double parameter is taken as 55.0."""
+        from rclpy.parameter import Parameter
+        p = overrides.get(name)
+        if p is not None and p.type_ == Parameter.Type.INTEGER:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, typ(p.value))
+
+    def _pget(self, name):
+        return self.get_parameter(name).value
+
+    def _coerce_parameters(self, parameters):
+        """Pre-set callback: integers given for double parameters become doubles."""
+        from rclpy.parameter import Parameter
+        out = []
+        for p in parameters:
+            if p.type_ == Parameter.Type.INTEGER and self.has_parameter(p.name) and \
+                    self._is_double(p.name):
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
+
+    def _is_double(self, name: str) -> bool:
+        spec = VEHICLE_PARAMETERS.get(name)
+        if spec is not None:            # may be unset (no value to ask the type of)
+            return spec.type == 'double'
+        return self.get_parameter(name).type_ == Parameter.Type.DOUBLE
+
+    def _validate_parameters(self, parameters):
+        """On-set callback: validate and solve (nothing is applied here)."""
+        from rcl_interfaces.msg import SetParametersResult
+        changes = {p.name: p.value for p in parameters}
+        try:
+            self._pending = (self.core.propose(changes), changes)
+        except (ParameterError, ModelError) as exc:
+            reason = f'{type(exc).__name__}: {exc}'
+            self._own_rejection = True
+            self.core.reject(reason)
+            self.get_logger().warning(f'parameter change rejected: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        """Post-set callback: apply what the on-set callback validated."""
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return
+        proposal, changes = pending
+        self.core.apply(proposal, changes)
+        if proposal.identify is not None:
+            self._ensure_feature_outputs()
+        if 'use_sim_time' in changes:
+            self._sim = bool(changes['use_sim_time'])
+            self._set_now(self._sim)
+            self._watch_jumps()
+
+    def _count_refusals(self, results) -> None:
+        """rclpy's own refusals (range, type, read-only) count as rejected changes too."""
+        for r in results:
+            if not r.successful:
+                if not self._own_rejection:
+                    self.core.reject(r.reason)
+                self._own_rejection = False
+
+    def set_parameters(self, parameter_list):
+        from rclpy.exceptions import ParameterNotDeclaredException
+        try:
+            results = super().set_parameters(parameter_list)
+        except ParameterNotDeclaredException as exc:
+            self.core.reject(f'not declared: {exc}')
+            raise
+        self._count_refusals(results)
+        return results
+
+    def set_parameters_atomically(self, parameter_list):
+        from rclpy.exceptions import ParameterNotDeclaredException
+        try:
+            result = super().set_parameters_atomically(parameter_list)
+        except ParameterNotDeclaredException as exc:
+            self.core.reject(f'not declared: {exc}')
+            raise
+        self._count_refusals([result])
+        return result
+
+    def model_parameters(self) -> Dict[str, Any]:
+        """The model parameter set in use (paper units)."""
+        return self.core.model_parameters()
+
+    # ------------------------------------------------------------------ time
+    def _set_now(self, sim: bool) -> None:
+        """The receipt clock: the node clock with use_sim_time (follows /clock), else
+        ``time.time_ns`` (what the ROS_TIME clock reads without sim time, ~0.1 us instead of
+        ~4.5 us for ``Clock.now()``)."""
+        if sim:
+            clock = self._clock
+            self._now = lambda: clock.now().nanoseconds
+        else:
+            self._now = time.time_ns
+
+    def _now_ns(self) -> int:
+        return self._now()
+
+    def _watch_jumps(self) -> None:
+        """With use_sim_time, the ROS time-jump callback tells the core when /clock goes back."""
+        from rclpy.clock import JumpThreshold
+        from rclpy.duration import Duration
+        if self._jump_handle is not None:
+            try:
+                self._jump_handle.unregister()
+            except Exception:
+                pass
+            self._jump_handle = None
+        if not self._sim:
+            return
+        th = float(self._pget('clock_jump_threshold_s'))
+        self._jump_handle = self._clock.create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-int(th * 1e9)),
+                          on_clock_change=True),
+            post_callback=self._on_jump)
+
+    def _on_jump(self, jump) -> None:
+        self.core.clock_jump(self._clock.now().nanoseconds,
+                             f'ROS time jumped back {-jump.delta.nanoseconds / 1e9:.3f} s'
+                             if jump.delta.nanoseconds < 0 else 'ROS time source changed')
+
+    # ------------------------------------------------------------------ QoS events
+    def _incompatible(self, key: str, info) -> None:
+        from rclpy.qos import QoSPolicyKind
+        try:
+            policy = QoSPolicyKind(info.last_policy_kind).name.lower()
+        except Exception:
+            policy = str(info.last_policy_kind)
+        self.core.count_incompatible_qos(key, policy)
+        self.get_logger().warning(f'input {key}: a publisher with incompatible QoS '
+                                  f'({policy}) on {self._topics[key]}')
+
+    # ------------------------------------------------------------------ logging
+    def _start_log(self, topics) -> None:
+        from ..bagio.writer import BagWriter
+        from ..signals import JOINT_STATE, ODOMETRY, TWIST_STAMPED
+        g = self._pget
+        log_dir = os.path.expanduser(g('log_dir'))
+        w = BagWriter(log_dir, prefix='tire_traction', compression=g('log_compression'),
+                      flush_period_s=float(g('log_flush_period_s')),
+                      custom_data={'tire_traction.node': self.get_fully_qualified_name()},
+                      on_error=self._on_log_error)
+        self._writer = w
+        if not w.open():
+            return
+        types = {'wheel_speed': TWIST_STAMPED if g('wheel_speed_type') == 'twist'
+                 else JOINT_STATE,
+                 'ground_speed': ODOMETRY if g('ground_speed_type') == 'odometry'
+                 else TWIST_STAMPED,
+                 'drawbar_force': 'geometry_msgs/msg/WrenchStamped'}
+        for key in INPUTS:
+            self._ch[key] = w.add_topic(topics[key], types[key], qos=self._in_qos)
+        for key, pub in self._pubs.items():
+            self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
+                                        qos=self._out_qos)
+        self._ch['diagnostics'] = w.add_topic('/diagnostics',
+                                              'diagnostic_msgs/msg/DiagnosticArray')
+        if w.ok:
+            self._log_reason = w.path
+
+    def _on_log_error(self, reason: str) -> None:
+        self._log_reason = f'logging stopped: {reason}'
+        self.get_logger().error(self._log_reason + ' (estimation goes on)')
+
+    @property
+    def log_path(self) -> Optional[str]:
+        """The run's rosbag2 directory, or None when not logging."""
+        w = self._writer
+        return w.path if w is not None else None
+
+    @property
+    def log_error(self) -> Optional[str]:
+        w = self._writer
+        return w.error if w is not None else None
+
+    def close_log(self) -> None:
+        """Finish the MCAP log (summary, footer, metadata.yaml closed: true)."""
+        w = self._writer
+        if w is not None:
+            w.close()
+
+    def destroy_node(self):
+        self.finish()
+        self.close_log()
+        return super().destroy_node()
+
+    # ------------------------------------------------------------------ diagnostics
+    def _logging_status(self):
+        from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
+        w = self._writer
+        if w is not None and w.error:
+            level, msg = LEVEL_ERROR, f'logging stopped: {w.error}'
+        elif w is not None and w.ok:
+            level, msg = LEVEL_OK, 'logging'
+        elif w is None:
+            level, msg = LEVEL_OK, 'logging disabled (log_enabled is false)'
+        else:
+            level, msg = LEVEL_ERROR, 'logging stopped'
+        vals = [('path', w.path if w is not None else ''),
+                ('messages', w.message_count if w is not None else 0),
+                ('queued', w.pending if w is not None else 0),
+                ('dropped', w.dropped if w is not None else 0)]
+        if w is not None and w.dropped and level == LEVEL_OK:
+            level, msg = LEVEL_WARN, (f'{w.dropped} log record(s) dropped: disk slower than '
+                                      'the input')
+        if w is not None and w.error:
+            vals.append(('error', w.error))
+        return Status('logging', level, msg, vals)
+
+    def diagnostics(self):
+        """Build the DiagnosticArray (also published on /diagnostics every period)."""
+        statuses = self.core.statuses() + [self._logging_status()]
+        fqn = self.get_fully_qualified_name()
+        return diagnostic_array(statuses, self._clock.now().to_msg(), fqn, fqn)
+
+    def _publish_diagnostics(self) -> None:
+        self.core.poll(receipt_ns=self._now())   # the identifier: inputs stopped? (25 s)
+        arr = self.diagnostics()
+        self._pub_diag.publish(arr)
+        w = self._writer
+        if w is not None and w.ok:
+            from rclpy.serialization import serialize_message
+            w.write(self._ch['diagnostics'], serialize_message(arr),
+                    self._clock.now().nanoseconds)
+
+
+def make_executor(kind: str = 'events', context=None):
+    """The executor main() uses: EventsExecutor (default, measured fastest) or single."""
+    if kind == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
+
+
+def _executor_from_args(argv: List[str]) -> str:
+    """The 'executor' parameter as given by -p executor:=... (default 'events')."""
+    kind = NODE_PARAMETERS['executor'][0]
+    for i, a in enumerate(argv[:-1]):
+        if a in ('-p', '--param') and argv[i + 1].startswith('executor:='):
+            kind = argv[i + 1].split(':=', 1)[1].strip()
+    return kind
+
+
+def parse_cli(argv: List[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog='estimator',
+        description='tire_traction estimator node: live slip, predicted/measured net traction '
+                    'and tractive efficiency from wheel speed, ground speed and drawbar force; '
+                    'MCAP log of all inputs and outputs; /diagnostics. ROS parameters go after '
+                    '--ros-args (e.g. --ros-args --params-file config/u650_sandy_loam.yaml '
+                    '-p log_dir:=/data/logs). See docs/node.md.',
+        epilog='Parameters: ' + ', '.join(list(NODE_PARAMETERS)) + ' and the model parameters '
+               '(soil.*, tyre.*, model.*).')
+    p.add_argument('--executor', choices=('events', 'single'), default=None,
+                   help="override the 'executor' parameter")
+    return p.parse_args(argv)
+
+
+def params_files(argv: List[str]) -> List[str]:
+    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections."""
+    out, in_ros = [], False
+    for i, a in enumerate(argv):
+        if a == '--ros-args':
+            in_ros = True
+        elif a == '--':
+            in_ros = False
+        elif in_ros and a == '--params-file' and i + 1 < len(argv):
+            out.append(argv[i + 1])
+    return out
+
+
+def params_files_check(argv: List[str]) -> None:
+    """Every params file readable, well-formed YAML; else ConfigurationError naming the line
+    (rcl's own message for a malformed file is a parser error without the file's context)."""
+    for path in params_files(argv):
+        try:
+            read_params_yaml(path)
+        except ParameterError as exc:
+            raise ConfigurationError(str(exc)) from None
+
+
+def unknown_with_line(message: str, argv: List[str]) -> str:
+    """Add the params file and line of an unknown parameter when a file sets it."""
+    known = (set(NODE_PARAMETERS) | set(ROS_STANDARD_PARAMETERS) | set(VEHICLE_PARAMETERS)
+             | set(IDENTIFY_PARAMETERS))
+    for path in params_files(argv):
+        try:
+            load_params_file(path, NODE_NAME, known=known)
+        except ParameterError as exc:
+            if exc.name and exc.name in message:
+                return f'{exc} (node {NODE_NAME})'
+        except Exception:
+            pass
+    return message
+
+
+def run(argv: List[str], stop) -> int:
+    """Spin the node until ``stop()`` is true (main's signal flag); returns the exit code.
+
+    rclpy's own signal handlers are off (``SignalHandlerOptions.NO``): a signal only sets
+    the flag, so no callback ever runs on a context that is being shut down, and the log is
+    closed in order (drain, summary, footer, metadata) before rclpy shuts down.
+    """
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    try:
+        params_files_check(argv)
+        cli = parse_cli(remove_ros_args(argv)[1:])
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except ConfigurationError as exc:
+        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
+        return 2
+    except SystemExit:
+        raise
+    except Exception as exc:  # rcl's argument errors (RCLInvalidROSArgsError, ...)
+        print(f'{NODE_NAME}: error: {str(exc).splitlines()[0]}', file=sys.stderr)
+        return 2
+    node = None
+    executor = None
+    try:
+        kind = cli.executor or _executor_from_args(argv)
+        executor = make_executor(kind)
+        try:
+            node = TractionEstimator()
+        except ConfigurationError as exc:
+            print(f'{NODE_NAME}: error: {unknown_with_line(str(exc), argv)}',
+                  file=sys.stderr)
+            return 2
+        executor.add_node(node)
+        while not stop() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        if node is not None:
+            node.finish()
+            node.close_log()
+        if executor is not None:
+            try:
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:
+                pass
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:
+                pass
+        rclpy.try_shutdown()
+    return 0

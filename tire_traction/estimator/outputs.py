@@ -1,0 +1,188 @@
+"""The estimator's outputs: their topics, message types and CDR packing, ROS-free.
+
+The live node publishes them (and logs the bytes it publishes); ``tire-traction estimate``
+writes the same bytes to its MCAP log.  Both build their emitters here, so an output has one
+encoding whichever path produced it.
+
+Each output is ``emit(stamp_ns, receipt_ns, *values)``: ``stamp_ns`` is the header stamp (the
+input stamp the output is computed at), ``receipt_ns`` the log time (when the input that
+completed it was received), ``values`` the numbers of :data:`OUTPUTS` in order.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from typing import Callable, Dict, Optional, Sequence
+
+from ..signals import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, stamped_packer
+
+__all__ = ["OutputSpec", "OUTPUTS", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR", "LEVEL_STALE",
+           "Status", "make_packers", "make_emitters", "outputs_for", "joint_state_packer"]
+
+LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """One output topic: name relative to the node (``~/``), type, what the values are."""
+
+    key: str
+    topic: str              #: e.g. '~/slip'
+    msgtype: str
+    fields: tuple           #: the message fields the values go to, in order
+    description: str
+    tractor_only: bool = False   #: published only with ``vehicle.kind: tractor``
+    #: '' = always; 'identify' / 'advice': only with ``identify.enabled`` / ``advice.enabled``
+    #: (docs/identification.md)
+    feature: str = ""
+
+
+OUTPUTS: Dict[str, OutputSpec] = {o.key: o for o in (
+    OutputSpec("slip", "~/slip", VECTOR3_STAMPED, ("vector.x", "vector.y", "vector.z"),
+               "x = slip ratio 0..1 (smoothed), y = wheel speed omega r [m/s], "
+               "z = ground speed [m/s]"),
+    OutputSpec("predicted_net_traction", "~/predicted_net_traction", WRENCH_STAMPED,
+               ("wrench.force.x",), "force.x = model net traction [N]"),
+    OutputSpec("predicted_efficiency", "~/predicted_efficiency", VECTOR3_STAMPED,
+               ("vector.x",), "x = model tractive efficiency 0..1"),
+    OutputSpec("measured_net_traction", "~/measured_net_traction", WRENCH_STAMPED,
+               ("wrench.force.x",), "force.x = drawbar force at the slip stamp [N]"),
+    OutputSpec("measured_efficiency", "~/measured_efficiency", VECTOR3_STAMPED,
+               ("vector.x",), "x = F v / (T omega), with JointState effort = axle torque "
+               "(single-wheel mode only)"),
+    # tractor mode (vehicle.kind: tractor, docs/tractor.md)
+    OutputSpec("predicted_drawbar_pull", "~/predicted_drawbar_pull", WRENCH_STAMPED,
+               ("wrench.force.x",), "force.x = the tractor's predicted drawbar pull P [N]",
+               True),
+    OutputSpec("predicted_tractive_efficiency", "~/predicted_tractive_efficiency",
+               VECTOR3_STAMPED, ("vector.x",),
+               "x = the tractor's predicted tractive efficiency P / sum(GT/(1 - s)) 0..1", True),
+    OutputSpec("measured_tractive_efficiency", "~/measured_tractive_efficiency",
+               VECTOR3_STAMPED, ("vector.x",),
+               "x = F v / sum over the driven axles' wheels of T omega (needs effort)", True),
+    OutputSpec("axle_front_slip", "~/axle/front/slip", VECTOR3_STAMPED,
+               ("vector.x", "vector.y", "vector.z"),
+               "x = front slip (measured wheels, else from the lead), y = front omega r "
+               "[m/s], z = ground speed [m/s]", True),
+    OutputSpec("axle_front_predicted_net_traction", "~/axle/front/predicted_net_traction",
+               WRENCH_STAMPED, ("wrench.force.x", "wrench.force.y", "wrench.force.z"),
+               "force.x = front axle net traction [N] (undriven: -motion resistance), "
+               "force.y = 0, force.z = dynamic front axle load [N]", True),
+    OutputSpec("axle_rear_slip", "~/axle/rear/slip", VECTOR3_STAMPED,
+               ("vector.x", "vector.y", "vector.z"),
+               "x = rear slip, y = rear omega r [m/s], z = ground speed [m/s]", True),
+    OutputSpec("axle_rear_predicted_net_traction", "~/axle/rear/predicted_net_traction",
+               WRENCH_STAMPED, ("wrench.force.x", "wrench.force.y", "wrench.force.z"),
+               "force.x = rear axle net traction [N], force.y = 0, force.z = dynamic rear "
+               "axle load [N]", True),
+    # online soil identification and slip advice (docs/identification.md)
+    OutputSpec("soil_estimate", "~/soil_estimate", JOINT_STATE,
+               ("name", "position", "velocity", "effort"),
+               "one entry per identified parameter: position = estimate, velocity = 95 % "
+               "low, effort = 95 % high (paper units; NaN: undetermined); then 'determined', "
+               "'applied' (1/0) and 'passes' (used) with position = velocity = effort",
+               feature="identify"),
+    OutputSpec("optimal_slip", "~/optimal_slip", VECTOR3_STAMPED,
+               ("vector.x", "vector.y", "vector.z"),
+               "x = slip of best tractive efficiency s* 0..1, y = TE(s*), z = TE at the "
+               "averaged current slip (the tractor's TE in tractor mode)", feature="advice"),
+)}
+
+
+def outputs_for(tractor: bool, features: Optional[Sequence[str]] = None
+                ) -> Dict[str, OutputSpec]:
+    """The outputs a node publishes: the single-wheel ones, plus the tractor ones in
+    tractor mode (``vehicle.kind: tractor``).  ``features``: keep only the outputs of these
+    optional features ('identify', 'advice'; None = all of them)."""
+    return {k: o for k, o in OUTPUTS.items() if (tractor or not o.tractor_only)
+            and (features is None or not o.feature or o.feature in features)}
+
+
+@dataclass
+class Status:
+    """One diagnostic status, ROS-free (the node makes a ``DiagnosticStatus`` of it)."""
+
+    name: str
+    level: int
+    message: str
+    values: list            #: [(key, value as str)]
+
+
+def joint_state_packer(frame_id: str = "") -> Callable:
+    """CDR (little endian, XCDR1) packer of ``sensor_msgs/msg/JointState``:
+    ``pack(stamp_ns, names, position, velocity, effort) -> bytes`` (what rclpy's
+    ``serialize_message`` gives; alignment relative to the payload after the 4-byte
+    encapsulation header: 4 for lengths and strings, 8 for doubles)."""
+    fb = frame_id.encode() + b"\x00"
+    head = struct.pack("<I", len(fb)) + fb
+
+    def pack(stamp_ns: int, names: Sequence[str], position: Sequence[float],
+             velocity: Sequence[float], effort: Sequence[float]) -> bytes:
+        sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+        out = bytearray(b"\x00\x01\x00\x00")
+        out += struct.pack("<iI", sec, nsec)
+        out += head
+
+        def align(n):
+            out.extend(b"\x00" * ((-(len(out) - 4)) % n))
+        align(4)
+        out += struct.pack("<I", len(names))
+        for nm in names:
+            b = str(nm).encode() + b"\x00"
+            align(4)
+            out += struct.pack("<I", len(b)) + b
+        for arr in (position, velocity, effort):
+            align(4)
+            out += struct.pack("<I", len(arr))
+            if len(arr):
+                align(8)
+                out += struct.pack("<%dd" % len(arr), *map(float, arr))
+        return bytes(out)
+    return pack
+
+
+def make_packers(frame_id: str = "") -> Dict[str, Callable]:
+    """``{key: pack(stamp_ns, *values) -> CDR bytes}`` for every output."""
+    v3 = stamped_packer(frame_id, 3)
+    w6 = stamped_packer(frame_id, 6)
+    out = {}
+    for key, spec in OUTPUTS.items():
+        n = len(spec.fields)
+        if spec.msgtype == JOINT_STATE:
+            out[key] = joint_state_packer(frame_id)
+            continue
+        if spec.msgtype == WRENCH_STAMPED:
+            pad = (0.0,) * (6 - n)
+
+            def pack(stamp_ns, *values, _p=w6, _pad=pad):
+                sec, nsec = divmod(stamp_ns, 1_000_000_000)
+                return _p(sec, nsec, *values, *_pad)
+        else:
+            pad = (0.0,) * (3 - n)
+
+            def pack(stamp_ns, *values, _p=v3, _pad=pad):
+                sec, nsec = divmod(stamp_ns, 1_000_000_000)
+                return _p(sec, nsec, *values, *_pad)
+        out[key] = pack
+    return out
+
+
+def make_emitters(packers: Dict[str, Callable], publish: Dict[str, Callable],
+                  log: Optional[Callable] = None,
+                  channels: Optional[Dict[str, int]] = None) -> Dict[str, Callable]:
+    """``{key: emit(stamp_ns, receipt_ns, *values)}``: pack, log (``log(channel, bytes,
+    receipt_ns)``, before publishing, so an interrupt never leaves a published message
+    unlogged), publish (``publish[key](bytes)``, may be absent)."""
+    out = {}
+    for key, pack in packers.items():
+        pub = publish.get(key)
+        ch = (channels or {}).get(key, -1)
+
+        def emit(stamp_ns, receipt_ns, *values, _pack=pack, _pub=pub, _ch=ch):
+            b = _pack(stamp_ns, *values)
+            if log is not None and _ch >= 0:
+                log(_ch, b, receipt_ns)
+            if _pub is not None:
+                _pub(b)
+        out[key] = emit
+    return out

@@ -1,0 +1,1 @@
+"""The bag player node: publishes a recorded run's raw messages with their timing."""

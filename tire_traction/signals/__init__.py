@@ -1,0 +1,18 @@
+"""The three input signals (wheel speed, ground speed, drawbar force): message types and the
+one decode path every part of the package uses (node, replay, calibrate, play, estimate).
+
+No ROS import: decoding works on CDR bytes (``struct`` fast path, ``mcap_ros2`` fallback).
+"""
+from ..errors import SignalError
+from .cdr import stamped_packer
+from .decode import (AGREEMENT, ScalarDecoder, WheelDecoder, WheelGroups, WheelReading,
+                     library_decoder, make_decoder)
+from .types import (DIAGNOSTIC_ARRAY, JOINT_STATE, ODOMETRY, SIGNAL_TYPES, SIGNALS,
+                    TWIST_STAMPED, VECTOR3_STAMPED, WRENCH_STAMPED, normalize_type,
+                    type_matches)
+
+__all__ = ["SignalError", "stamped_packer", "AGREEMENT", "ScalarDecoder", "WheelDecoder",
+           "WheelGroups", "WheelReading", "library_decoder", "make_decoder",
+           "DIAGNOSTIC_ARRAY", "JOINT_STATE", "ODOMETRY", "SIGNAL_TYPES", "SIGNALS",
+           "TWIST_STAMPED", "VECTOR3_STAMPED", "WRENCH_STAMPED", "normalize_type",
+           "type_matches"]
