@@ -131,18 +131,33 @@ def test_stop_at_random_moments(feeder, ros_env, tmp_path, sig, executor, trials
     assert any(n for n in logged if n), 'no trial logged any input: the feeder did not reach it'
 
 
-def test_second_signal_during_shutdown_is_harmless(feeder, ros_env, tmp_path):
+@pytest.mark.parametrize('gap_s', [0.0, 0.01, 0.05, 0.3])
+def test_second_signal_during_shutdown_is_harmless(feeder, ros_env, tmp_path, gap_s):
+    """SIGTERM (launch, systemd), then an impatient Ctrl-C ``gap_s`` later: the shutdown
+    already under way finishes cleanly.  The gaps land the SIGINT during the spin's exit, the
+    log's close, rclpy's shutdown and after ``main`` has returned (where restoring Python's
+    default handler turned it into exit -2)."""
     proc = subprocess.Popen(
         [sys.executable, '-m', 'tire_traction.estimator', '--ros-args',
          '-p', f'log_dir:={tmp_path / "logs"}'],
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    end = time.monotonic() + 20
-    while not _handlers_installed(proc.pid) and time.monotonic() < end:
-        time.sleep(0.001)
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGTERM)
-    time.sleep(0.01)
-    proc.send_signal(signal.SIGINT)
-    out = proc.communicate(timeout=30)[0].decode(errors='replace')
-    assert proc.returncode == 0 and 'Traceback' not in out, out[-3000:]
+    try:
+        end = time.monotonic() + 20
+        while not _handlers_installed(proc.pid):
+            assert proc.poll() is None and time.monotonic() < end, 'no signal handlers'
+            time.sleep(0.001)
+        end = time.monotonic() + 60
+        while _logged_inputs(tmp_path / 'logs') == 0:
+            assert proc.poll() is None and time.monotonic() < end, 'never fed'
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        time.sleep(gap_s)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        out = proc.communicate(timeout=30)[0].decode(errors='replace')
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0 and 'Traceback' not in out, (proc.returncode, out[-3000:])
     check_log(tmp_path / 'logs')
