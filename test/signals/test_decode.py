@@ -309,3 +309,27 @@ def test_non_ascii_joint_names_fall_back_to_the_library():
     raw = serialize_message(m)
     assert JointStateReader(('rear',))(raw) is None          # not the fast path
     assert make_decoder('wheel', JOINT_STATE, ('rear',))(raw).velocity == (2.0,)
+
+
+@pytest.mark.parametrize('frame', ['', 'b', 'base_link', 'a_frame_of_seventeen'])
+def test_stamped_packer_reads_back_with_rosbags(store, frame):
+    """The outputs' packer, both call forms (sec/nanosec and all values; integer ns and the
+    first values, the rest zero), against the rosbags deserializer: every frame-id length
+    (all alignments of the doubles)."""
+    from tire_traction.signals import stamped_packer
+    t = 1_797_000_123_456_789_012
+    v3 = stamped_packer(frame, 3)(*divmod(t, 10**9), 0.25, -1.5, 3.0)
+    m = store.deserialize_cdr(v3, 'geometry_msgs/msg/Vector3Stamped')
+    assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == \
+        (*divmod(t, 10**9), frame)
+    assert (m.vector.x, m.vector.y, m.vector.z) == (0.25, -1.5, 3.0)
+    assert stamped_packer(frame, 3, 3)(t, 0.25, -1.5, 3.0) == v3
+    one = store.deserialize_cdr(stamped_packer(frame, 3, 1)(t, 7.5),
+                                'geometry_msgs/msg/Vector3Stamped')
+    assert (one.vector.x, one.vector.y, one.vector.z) == (7.5, 0.0, 0.0)
+    w = store.deserialize_cdr(stamped_packer(frame, 6, 1)(t, -2.0),
+                              'geometry_msgs/msg/WrenchStamped')
+    assert w.wrench.force.x == -2.0 and w.wrench.torque.z == 0.0
+    assert w.header.stamp.nanosec == t % 10**9
+    with pytest.raises(ValueError):
+        stamped_packer(frame, 3, 4)

@@ -311,7 +311,6 @@ class BagWriter:
         # producer side (write(): the executor thread) ...
         self._live = False                 # accepting writes
         self._q: collections.deque = collections.deque()
-        self.message_count = 0             # records accepted by write()
         self._bytes_in = 0
         self._ch_counts: List[int] = [0]   # accepted per channel id
         self.dropped = 0                   # records refused by a full queue
@@ -510,8 +509,12 @@ class BagWriter:
         self._q.extend((channel_id, data, log_time_ns,
                         log_time_ns if publish_time_ns is None else publish_time_ns))
         self._bytes_in += len(data)
-        self.message_count += 1
         return True
+
+    @property
+    def message_count(self) -> int:
+        """Records accepted by :meth:`write` (the per-channel counts, summed)."""
+        return sum(self._ch_counts)
 
     def _room(self, n: int) -> int:
         """Records that may be queued now (bounded by count and by bytes, for size ~n)."""

@@ -102,6 +102,14 @@ READ_ONLY_VEHICLE_PARAMETERS = tuple(n for n, s in VEHICLE_PARAMETERS.items() if
 _LATENCY_RING = 256
 _RETAIN = 1_000_000_000     # partner samples kept behind the newest reference stamp [ns]
 _FUTURE_NS = 1_000_000_000
+#: partner samples are pruned in batches: only once this many are older than needed (a
+#: one-sample prune per message was a third of the core's time at 3 kHz: three list
+#: memmoves of the whole 1-s buffer each)
+_PRUNE_BATCH = 32
+_OK = SlipStatus.OK
+#: and ``_prune`` runs every this many samples (buffers and the waiting lists hold at most
+#: that many more; counters of dropped samples move that much later)
+_PRUNE_EVERY = 8
 _MIN, _MAX = -(1 << 62), 1 << 62
 
 
@@ -322,6 +330,7 @@ class EstimatorCore:
                  clock: Optional[Callable[[], float]] = None):
         self._clock = clock or time.monotonic
         now = self._clock()
+        self._since_prune = 0
         self.params: Dict[str, Any] = {}
         for name, (default, _text, _rng, _ro, choices) in NODE_PARAMETERS.items():
             v = params.get(name, default)
@@ -597,7 +606,9 @@ class EstimatorCore:
     def wheel(self, buf, receipt_ns: int) -> None:
         """A wheel-speed message (raw CDR) received at ``receipt_ns``."""
         inp = self.inputs[_WHEEL]
-        self._count(inp)
+        inp.count += 1                      # (_count, inlined: the hot path)
+        inp.window_count += 1
+        inp.last_rx = self._clock()
         try:
             r = self._dec_w(buf)
             (omega, power), = self._groups.split(r)
@@ -609,9 +620,7 @@ class EstimatorCore:
             self._nonfinite(inp)
             return
         t = r.stamp_ns or receipt_ns
-        self._latency(inp, receipt_ns, t)
-        if self._stamp(inp, _WHEEL, t, (omega, power), receipt_ns):
-            self._dispatch(_WHEEL, t, (omega, power), receipt_ns)
+        self._intake(inp, _WHEEL, t, (omega, power), receipt_ns)
 
     def ground(self, buf, receipt_ns: int) -> None:
         """A ground-speed message (raw CDR) received at ``receipt_ns``."""
@@ -624,7 +633,9 @@ class EstimatorCore:
     def _scalar(self, sig: int, decode, buf, receipt_ns: int) -> None:
         """The intake of a one-value signal (ground speed [m/s], drawbar force [N])."""
         inp = self.inputs[sig]
-        self._count(inp)
+        inp.count += 1                      # (_count, inlined: the hot path)
+        inp.window_count += 1
+        inp.last_rx = self._clock()
         try:
             t, x = decode(buf)
         except SignalError as exc:
@@ -633,10 +644,23 @@ class EstimatorCore:
         if not math.isfinite(x):
             self._nonfinite(inp)
             return
-        t = t or receipt_ns
-        self._latency(inp, receipt_ns, t)
-        if self._stamp(inp, sig, t, x, receipt_ns):
-            self._dispatch(sig, t, x, receipt_ns)
+        self._intake(inp, sig, t or receipt_ns, x, receipt_ns)
+
+    def _intake(self, inp: _Input, sig: int, t: int, v, rx: int) -> None:
+        """Latency, stamp checks, pairing of one decoded, finite sample.  The common case (a
+        stamp newer than the last, not in the future, no jump under way) skips ``_stamp``."""
+        i = inp.lat_i                       # (_latency, inlined)
+        inp.lat[i] = (rx - t) * 1e-9
+        inp.lat_i = i + 1 if i + 1 < _LATENCY_RING else 0
+        if inp.lat_n < _LATENCY_RING:
+            inp.lat_n += 1
+        last = inp.last_stamp
+        if (last is not None and t > last and inp.regressed_at is None and not inp.ceiling
+                and t <= rx + _FUTURE_NS):
+            inp.last_stamp = t
+        elif not self._stamp(inp, sig, t, v, rx):
+            return
+        self._dispatch(sig, t, v, rx)
 
     def _count(self, inp: _Input) -> None:
         inp.count += 1
@@ -787,7 +811,9 @@ class EstimatorCore:
                     self._resolve_reference(upto)
                 if upto < t:
                     self._resolve_exact(pend, t, self._resolve_reference)
-        self._prune()
+        self._since_prune += 1
+        if self._since_prune >= _PRUNE_EVERY:
+            self._prune()
 
     @staticmethod
     def _resolve_exact(pend: list, t: int, resolve) -> None:
@@ -856,7 +882,7 @@ class EstimatorCore:
     def _emit_slip(self, t: int, omega: float, v: float, power: float, rx: int) -> None:
         s, status = slip_ratio(omega, v, self._radius)
         self.pairs += 1
-        if status is not SlipStatus.OK:
+        if status is not _OK:
             self.status_counts[status.name] += 1
             self._slips.clear()
             return
@@ -879,7 +905,8 @@ class EstimatorCore:
             if self._out_peff is not None:
                 self._out_peff(t, rx, e)
         fval = _WAIT
-        if self._ready(_FORCE, t, self._ser_f):
+        last = self.inputs[_FORCE].last_stamp          # (_ready, its common case inlined)
+        if (last is not None and last >= t) or self._ready(_FORCE, t, self._ser_f):
             fval, _ = _at(self._ser_f, t, self._tol, self._span)
         if fval is _WAIT or fval is _AFTER:
             pf = self._pend_f
@@ -917,7 +944,9 @@ class EstimatorCore:
     def _prune(self) -> None:
         """Drop partner samples no output can need any more (older than the newest reference
         stamp by ``_RETAIN`` + the interpolation span, and than anything waiting), counting
-        the unused ones; drop waiting samples ``horizon_s`` behind the newest stamp."""
+        the unused ones; drop waiting samples ``horizon_s`` behind the newest stamp.  Runs
+        every ``_PRUNE_EVERY`` dispatched samples."""
+        self._since_prune = 0
         ser_w, ser_g, ser_f = self._ser_w, self._ser_g, self._ser_f
         ins = self.inputs
         ref = ins[_GROUND if self._ref_is_ground else _WHEEL].last_stamp
@@ -925,17 +954,19 @@ class EstimatorCore:
             keep = ref - _RETAIN - self._span - self._tol
             if self._pend:
                 keep = min(keep, self._pend[0][0] - self._span - self._tol)
-            # (hot path: prune() only where it drops something, i.e. its own early-out
-            # negated; most messages leave every series' oldest sample in place)
+            # (hot path: prune() only where it drops a batch, i.e. the _PRUNE_BATCH-th oldest
+            # sample is prunable; most messages leave every series alone)
             tw, tg, tf = ser_w.t, ser_g.t, ser_f.t
-            if len(tw) > 1 and tw[0] < keep:
+            b = _PRUNE_BATCH
+            if len(tw) > b and tw[b] < keep:
                 ins[_WHEEL].unused += ser_w.prune(keep)
-            if len(tg) > 1 and tg[0] < keep:
+            if len(tg) > b and tg[b] < keep:
                 ins[_GROUND].unused += ser_g.prune(keep)
-            kf = keep if not self._pend_f else min(keep, self._pend_f[0][0] - self._span
-                                                   - self._tol)
-            if len(tf) > 1 and tf[0] < kf:
-                ins[_FORCE].unused += ser_f.prune(kf)
+            if len(tf) > b:
+                kf = keep if not self._pend_f else min(keep, self._pend_f[0][0] - self._span
+                                                       - self._tol)
+                if tf[b] < kf:
+                    ins[_FORCE].unused += ser_f.prune(kf)
         lim = self._newest - self._horizon - self._tol
         pend = self._pend
         if pend and pend[0][0] < lim:

@@ -143,27 +143,13 @@ def joint_state_packer(frame_id: str = "") -> Callable:
 
 def make_packers(frame_id: str = "") -> Dict[str, Callable]:
     """``{key: pack(stamp_ns, *values) -> CDR bytes}`` for every output."""
-    v3 = stamped_packer(frame_id, 3)
-    w6 = stamped_packer(frame_id, 6)
     out = {}
     for key, spec in OUTPUTS.items():
-        n = len(spec.fields)
         if spec.msgtype == JOINT_STATE:
             out[key] = joint_state_packer(frame_id)
-            continue
-        if spec.msgtype == WRENCH_STAMPED:
-            pad = (0.0,) * (6 - n)
-
-            def pack(stamp_ns, *values, _p=w6, _pad=pad):
-                sec, nsec = divmod(stamp_ns, 1_000_000_000)
-                return _p(sec, nsec, *values, *_pad)
         else:
-            pad = (0.0,) * (3 - n)
-
-            def pack(stamp_ns, *values, _p=v3, _pad=pad):
-                sec, nsec = divmod(stamp_ns, 1_000_000_000)
-                return _p(sec, nsec, *values, *_pad)
-        out[key] = pack
+            out[key] = stamped_packer(frame_id, 6 if spec.msgtype == WRENCH_STAMPED else 3,
+                                      len(spec.fields))
     return out
 
 
@@ -172,17 +158,42 @@ def make_emitters(packers: Dict[str, Callable], publish: Dict[str, Callable],
                   channels: Optional[Dict[str, int]] = None) -> Dict[str, Callable]:
     """``{key: emit(stamp_ns, receipt_ns, *values)}``: pack, log (``log(channel, bytes,
     receipt_ns)``, before publishing, so an interrupt never leaves a published message
-    unlogged), publish (``publish[key](bytes)``, may be absent)."""
+    unlogged), publish (``publish[key](bytes)``, may be absent).
+
+    (One closure per combination of log / publish, and one value or several: the emitters
+    run four times per input triple in the node, so they test nothing per call.)"""
     out = {}
     for key, pack in packers.items():
         pub = publish.get(key)
         ch = (channels or {}).get(key, -1)
-
-        def emit(stamp_ns, receipt_ns, *values, _pack=pack, _pub=pub, _ch=ch):
-            b = _pack(stamp_ns, *values)
-            if log is not None and _ch >= 0:
-                log(_ch, b, receipt_ns)
-            if _pub is not None:
-                _pub(b)
-        out[key] = emit
+        lg = log if log is not None and ch >= 0 else None
+        one = len(OUTPUTS[key].fields) == 1 if key in OUTPUTS else False
+        out[key] = _emitter(pack, pub, lg, ch, one)
     return out
+
+
+def _emitter(pack, pub, log, ch, one):
+    if one:
+        if log is not None and pub is not None:
+            def emit(stamp_ns, receipt_ns, a):
+                b = pack(stamp_ns, a)
+                log(ch, b, receipt_ns)
+                pub(b)
+        elif log is not None:
+            def emit(stamp_ns, receipt_ns, a):
+                log(ch, pack(stamp_ns, a), receipt_ns)
+        elif pub is not None:
+            def emit(stamp_ns, receipt_ns, a):
+                pub(pack(stamp_ns, a))
+        else:
+            def emit(stamp_ns, receipt_ns, a):
+                pack(stamp_ns, a)
+        return emit
+
+    def emit(stamp_ns, receipt_ns, *values):
+        b = pack(stamp_ns, *values)
+        if log is not None:
+            log(ch, b, receipt_ns)
+        if pub is not None:
+            pub(b)
+    return emit

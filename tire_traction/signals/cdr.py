@@ -199,9 +199,13 @@ class JointStateReader:
         return f"JointState has {nv} velocit{'y' if nv == 1 else 'ies'} for {len(names)} joints"
 
 
-def stamped_packer(frame_id: str, n_doubles: int):
-    """CDR (little endian, XCDR1) packer for ``Header + n float64`` messages:
-    ``packer(sec, nanosec, *values) -> bytes``.
+def stamped_packer(frame_id: str, n_doubles: int, n_values: Optional[int] = None):
+    """CDR (little endian, XCDR1) packer for ``Header + n float64`` messages.
+
+    Without ``n_values``: ``packer(sec, nanosec, *values) -> bytes`` (all ``n_doubles``
+    values).  With ``n_values``: ``packer(stamp_ns, *values) -> bytes`` taking the stamp in
+    integer nanoseconds and ``n_values`` values, the remaining doubles zero (one Python call
+    per message: this is the node's output path, four messages per input triple).
 
     Vector3Stamped is header + 3 doubles, WrenchStamped header + 6 doubles; alignment of the
     doubles is 8 relative to the payload start (after the 4-byte encapsulation header).
@@ -213,7 +217,21 @@ def stamped_packer(frame_id: str, n_doubles: int):
     enc = b"\x00\x01\x00\x00"
     n = len(fb)
     pack = st.pack
-
-    def packer(sec, nsec, *values):
-        return pack(enc, sec, nsec, n, fb, *values)
-    return packer
+    if n_values is None:
+        def packer(sec, nsec, *values):
+            return pack(enc, sec, nsec, n, fb, *values)
+        return packer
+    if not 0 < n_values <= n_doubles:
+        raise ValueError(f"n_values {n_values} not in 1..{n_doubles}")
+    zeros = (0.0,) * (n_doubles - n_values)
+    g = 1_000_000_000
+    if n_values == 1 and not zeros:
+        def packer_ns(stamp_ns, a):
+            return pack(enc, stamp_ns // g, stamp_ns % g, n, fb, a)
+    elif n_values == 1:
+        def packer_ns(stamp_ns, a):
+            return pack(enc, stamp_ns // g, stamp_ns % g, n, fb, a, *zeros)
+    else:
+        def packer_ns(stamp_ns, *values):
+            return pack(enc, stamp_ns // g, stamp_ns % g, n, fb, *values, *zeros)
+    return packer_ns
