@@ -127,6 +127,29 @@ def test_no_library_module_imports_a_cli_module():
             assert not [d for d in _internal(deps) if _layer(d) == 'cli'], mod
 
 
+def test_cli_modules_share_helpers_only_through_common():
+    """A CLI module takes from another CLI module only its entry point (``main`` / ``run``,
+    e.g. the demo running replay); shared argument and report helpers live in
+    ``cli.common`` (issue 11: calibrate used replay as a library)."""
+    bad = []
+    for mod, path in MODULES.items():
+        if _layer(mod) != 'cli':
+            continue
+        base = mod.split('.')[:-1] if path.name != '__init__.py' else mod.split('.')
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            src = ('.'.join(base[:len(base) - node.level + 1] + ([node.module] if node.module
+                                                                  else []))
+                   if node.level else node.module)
+            if _layer(src) != 'cli' or src in ('tire_traction.cli', 'tire_traction.cli.common'):
+                continue
+            names = {a.name for a in node.names} - {'main', 'run'}
+            if names:
+                bad.append(f'{mod} imports {sorted(names)} from {src}')
+    assert not bad, bad
+
+
 def test_no_import_cycle():
     graph = {m: {d for d in _internal(IMPORTS[m]) if d in MODULES and d != m} for m in MODULES}
     # a package's __init__ re-exporting its own modules is not a dependency back

@@ -17,8 +17,7 @@ from ..bagio import BagError
 from ..errors import AnalysisError, ModelError, ParameterError
 from ..model import MODEL_KINDS
 from .common import (add_run_arguments, error, load_model_params, run_topics,
-                     segmentation_config, strip_ros_args, warn)
-from .replay import vehicle_header, vehicle_setup
+                     segmentation_config, strip_ros_args, vehicle_header, vehicle_setup, warn)
 
 __all__ = ["main"]
 

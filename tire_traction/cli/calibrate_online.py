@@ -22,8 +22,7 @@ from ..bagio import BagError
 from ..config import identify_parameters_from_file, identify_settings
 from ..errors import AnalysisError, ModelError, ParameterError
 from .common import (check_outputs, error, jsonable, load_model_params, run_topics,
-                     segmentation_config, warn)
-from .replay import vehicle_header, vehicle_setup
+                     segmentation_config, vehicle_header, vehicle_setup, warn)
 
 __all__ = ["run", "inside_from"]
 

@@ -31,7 +31,8 @@ import sys
 import numpy as np
 
 from .common import (add_run_arguments, check_outputs, error, jsonable, load_model_params,
-                     run_topics, segmentation_config, strip_ros_args, warn)
+                     run_topics, segmentation_config, strip_ros_args, vehicle_header,
+                     vehicle_setup, warn)
 
 __all__ = ['main', 'format_report']
 
@@ -73,49 +74,6 @@ def parse_models(text):
         raise ModelError(f'unknown model(s) {", ".join(bad) or "(none)"}: choose from '
                          f'{", ".join(MODEL_KINDS)} or all', '--models')
     return kinds
-
-
-# ----------------------------------------------------------------------------- tractor
-def _given(argv, option):
-    return any(a == option or a.startswith(option + '=') for a in argv)
-
-
-def vehicle_setup(args, argv):
-    """The tractor level of ``--params`` (docs/tractor.md): ``None`` for the single-wheel
-    case, else a dict with the validated vehicle parameters ``vehicle``, the rear ``joints``,
-    the driven axles' ``power_joints``, the rear ``rolling_radius_m``; sets ``args.joint``
-    and ``args.rolling_radius`` unless given on the command line.  ParameterError for bad
-    vehicle parameters."""
-    from tire_traction.config import (NODE_NAME, is_tractor, load_params_file,
-                                      validate_vehicle, vehicle_parameters_from_file)
-    from tire_traction.config.params_file import NODE_FILE_NAMES
-    if not args.params:
-        return None
-    vp = validate_vehicle(vehicle_parameters_from_file(args.params))
-    if not is_tractor(vp):
-        return None
-    node = load_params_file(args.params, NODE_NAME, known=NODE_FILE_NAMES)
-    rear = list(vp['axle.rear.joints'] or ())
-    power = rear + (list(vp['axle.front.joints'] or ()) if vp['axle.front.driven'] else [])
-    if vp['axle.front.driven'] and vp['axle.front.wheels'] and not vp['axle.front.joints']:
-        power = []              # the front axle's input power is not measured
-    r = vp['axle.rear.rolling_radius_m']
-    r = float(node.get('rolling_radius_m', 0.79) if r is None else r)
-    if not _given(argv, '--joint') and rear:
-        args.joint = ','.join(rear)
-    if not _given(argv, '--rolling-radius'):
-        args.rolling_radius = r
-    return {'vehicle': vp, 'joints': rear, 'power_joints': power, 'rolling_radius_m': r}
-
-
-def vehicle_header(setup, params_path):
-    """The report's first line at the tractor level."""
-    return (f'TRACTOR LEVEL (vehicle.kind: tractor in {params_path}): slip = rear slip '
-            f'(joints {",".join(setup["joints"]) or "all"}, r = {setup["rolling_radius_m"]:g} '
-            'm); net traction = the tractor\'s drawbar pull P vs the drawbar force; '
-            'efficiency = tractive efficiency TE'
-            + (f' (input power of {",".join(setup["power_joints"])})'
-               if setup['power_joints'] else ''))
 
 
 # ----------------------------------------------------------------------------- output
