@@ -606,9 +606,7 @@ class EstimatorCore:
     def wheel(self, buf, receipt_ns: int) -> None:
         """A wheel-speed message (raw CDR) received at ``receipt_ns``."""
         inp = self.inputs[_WHEEL]
-        inp.count += 1                      # (_count, inlined: the hot path)
-        inp.window_count += 1
-        inp.last_rx = self._clock()
+        self._count(inp)
         try:
             r = self._dec_w(buf)
             (omega, power), = self._groups.split(r)
@@ -633,9 +631,7 @@ class EstimatorCore:
     def _scalar(self, sig: int, decode, buf, receipt_ns: int) -> None:
         """The intake of a one-value signal (ground speed [m/s], drawbar force [N])."""
         inp = self.inputs[sig]
-        inp.count += 1                      # (_count, inlined: the hot path)
-        inp.window_count += 1
-        inp.last_rx = self._clock()
+        self._count(inp)
         try:
             t, x = decode(buf)
         except SignalError as exc:
@@ -647,9 +643,10 @@ class EstimatorCore:
         self._intake(inp, sig, t or receipt_ns, x, receipt_ns)
 
     def _intake(self, inp: _Input, sig: int, t: int, v, rx: int) -> None:
-        """Latency, stamp checks, pairing of one decoded, finite sample.  The common case (a
-        stamp newer than the last, not in the future, no jump under way) skips ``_stamp``."""
-        i = inp.lat_i                       # (_latency, inlined)
+        """Latency, stamp checks, pairing of one decoded, finite sample (every input, both
+        modes).  The common case (a stamp newer than the last, not in the future, no jump
+        under way) skips ``_stamp``."""
+        i = inp.lat_i                       # the latency ring
         inp.lat[i] = (rx - t) * 1e-9
         inp.lat_i = i + 1 if i + 1 < _LATENCY_RING else 0
         if inp.lat_n < _LATENCY_RING:
@@ -677,13 +674,6 @@ class EstimatorCore:
     def _nonfinite(inp: _Input) -> None:
         inp.dropped_nonfinite += 1
         inp.nonfinite_since += 1
-
-    @staticmethod
-    def _latency(inp: _Input, receipt_ns: int, t: int) -> None:
-        inp.lat[inp.lat_i] = (receipt_ns - t) * 1e-9
-        inp.lat_i = (inp.lat_i + 1) % _LATENCY_RING
-        if inp.lat_n < _LATENCY_RING:
-            inp.lat_n += 1
 
     # ------------------------------------------------------------------ stamps, jumps
     def _stamp(self, inp: _Input, sig: int, t: int, v, rx: int) -> bool:
@@ -863,21 +853,25 @@ class EstimatorCore:
             k += 1
         del pend[:k]
 
-    def _pair(self, t: int, ref, other, off: int, rx: int) -> None:
+    def _match(self, ref, other, off: int):
+        """The counters of one reference sample and the partner value ``_at`` gave it:
+        (ground speed, wheel value), or None when unmatched (both modes)."""
         ref_inp = self.inputs[_GROUND if self._ref_is_ground else _WHEEL]
         if other is _NONE or other is _AFTER or other is _WAIT:
             ref_inp.unmatched += 1
-            return
+            return None
         ref_inp.used += 1
-        if self._ref_is_ground:
-            v, (omega, power) = ref, other
-        else:
-            (omega, power), v = ref, other
         self._offsets[self._off_i] = off * 1e-9
         self._off_i = (self._off_i + 1) % _LATENCY_RING
         if self._off_n < _LATENCY_RING:
             self._off_n += 1
-        self._emit_slip(t, omega, v, power, rx)
+        return (ref, other) if self._ref_is_ground else (other, ref)
+
+    def _pair(self, t: int, ref, other, off: int, rx: int) -> None:
+        m = self._match(ref, other, off)
+        if m is not None:
+            v, (omega, power) = m
+            self._emit_slip(t, omega, v, power, rx)
 
     def _emit_slip(self, t: int, omega: float, v: float, power: float, rx: int) -> None:
         s, status = slip_ratio(omega, v, self._radius)
@@ -904,34 +898,50 @@ class EstimatorCore:
                 self._out_pnt(t, rx, f)
             if self._out_peff is not None:
                 self._out_peff(t, rx, e)
+        f = self._force_at((t, v, power, rx))
+        if f is not _WAIT and f is not _NONE:
+            self._emit_measured(t, f, v, power, rx)
+
+    def _force_at(self, item: tuple):
+        """The drawbar force [N] at ``item``'s stamp (its first field) for the measured
+        outputs: the value; ``_NONE`` (counted unmatched); or ``_WAIT``: ``item`` is queued
+        until the force arrives (``_resolve_force``).  Both modes."""
+        t = item[0]
         fval = _WAIT
         last = self.inputs[_FORCE].last_stamp          # (_ready, its common case inlined)
         if (last is not None and last >= t) or self._ready(_FORCE, t, self._ser_f):
             fval, _ = _at(self._ser_f, t, self._tol, self._span)
         if fval is _WAIT or fval is _AFTER:
             pf = self._pend_f
-            item = (t, v, power, rx)
             if not pf or t >= pf[-1][0]:
                 pf.append(item)
             else:
                 bisect.insort(pf, item)
-        elif fval is _NONE:
+            return _WAIT
+        if fval is _NONE:
             self.inputs[_FORCE].unmatched += 1
-        else:
-            self._emit_measured(t, fval, v, power, rx)
+        return fval
 
     def _resolve_force(self, upto: int) -> None:
+        """Settle the queued outputs stamped up to ``upto`` with the force at their stamp
+        (``_force_settled``: the mode's measured outputs; unmatched ones counted)."""
         pf = self._pend_f
+        settled = self._force_settled
         k = 0
         while k < len(pf) and pf[k][0] <= upto:
-            t, v, power, rx = pf[k]
-            fval, _ = _at(self._ser_f, t, self._tol, self._span)
+            item = pf[k]
+            fval, _ = _at(self._ser_f, item[0], self._tol, self._span)
             if fval is _NONE or fval is _WAIT or fval is _AFTER:
                 self.inputs[_FORCE].unmatched += 1
-            else:
-                self._emit_measured(t, fval, v, power, rx)
+                fval = _NONE
+            settled(item, fval)
             k += 1
         del pf[:k]
+
+    def _force_settled(self, item: tuple, f) -> None:
+        if f is not _NONE:
+            t, v, power, rx = item
+            self._emit_measured(t, f, v, power, rx)
 
     def _emit_measured(self, t: int, f: float, v: float, power: float, rx: int) -> None:
         if self._out_mnt is not None:
@@ -1010,7 +1020,7 @@ class EstimatorCore:
         self._apply_radii()
         self.wheel = self._wheel_tractor
         self._pair = self._pair_tractor
-        self._resolve_force = self._resolve_force_tractor
+        self._force_settled = self._force_settled_tractor
         self.vehicle_counts = {"predictions": 0, "from_measured_pull": 0, "fixed_point": 0,
                                "clamped": 0, "not_converged": 0}
         self.vehicle_last = None          # (front load, rear load, evaluations, pull used)
@@ -1061,27 +1071,12 @@ class EstimatorCore:
         if not ok or (eff is not None and not all(map(math.isfinite, eff))):
             self._nonfinite(inp)
             return
-        t = r.stamp_ns or receipt_ns
-        self._latency(inp, receipt_ns, t)
-        val = (wr, power, wf)
-        if self._stamp(inp, _WHEEL, t, val, receipt_ns):
-            self._dispatch(_WHEEL, t, val, receipt_ns)
+        self._intake(inp, _WHEEL, r.stamp_ns or receipt_ns, (wr, power, wf), receipt_ns)
 
     def _pair_tractor(self, t: int, ref, other, off: int, rx: int) -> None:
-        ref_inp = self.inputs[_GROUND if self._ref_is_ground else _WHEEL]
-        if other is _NONE or other is _AFTER or other is _WAIT:
-            ref_inp.unmatched += 1
-            return
-        ref_inp.used += 1
-        if self._ref_is_ground:
-            v, w = ref, other
-        else:
-            w, v = ref, other
-        self._offsets[self._off_i] = off * 1e-9
-        self._off_i = (self._off_i + 1) % _LATENCY_RING
-        if self._off_n < _LATENCY_RING:
-            self._off_n += 1
-        self._emit_slip_tractor(t, w, v, rx)
+        m = self._match(ref, other, off)
+        if m is not None:
+            self._emit_slip_tractor(t, m[1], m[0], rx)
 
     def _emit_slip_tractor(self, t: int, w: tuple, v: float, rx: int) -> None:
         wr, power, wf = w
@@ -1123,37 +1118,17 @@ class EstimatorCore:
                 self._out_slip_f(t, rx, 1.0 - (1.0 - s) / self._lead1, vr * self._lead1, v)
         if not self._transfer_measured:
             self._emit_tractor(t, rx, s, sf, math.nan)
-        fval = _WAIT
-        if self._ready(_FORCE, t, self._ser_f):
-            fval, _ = _at(self._ser_f, t, self._tol, self._span)
-        if fval is _WAIT or fval is _AFTER:
-            pf = self._pend_f
-            item = (t, v, power, rx, s, sf)
-            if not pf or t >= pf[-1][0]:
-                pf.append(item)
-            else:
-                bisect.insort(pf, item)
-        elif fval is _NONE:
-            self.inputs[_FORCE].unmatched += 1
-            if self._transfer_measured:
-                self._emit_tractor(t, rx, s, sf, math.nan)
-        else:
-            self._emit_measured_tractor(t, fval, v, power, rx, s, sf)
+        item = (t, v, power, rx, s, sf)
+        f = self._force_at(item)
+        if f is not _WAIT:
+            self._force_settled_tractor(item, f)
 
-    def _resolve_force_tractor(self, upto: int) -> None:
-        pf = self._pend_f
-        k = 0
-        while k < len(pf) and pf[k][0] <= upto:
-            t, v, power, rx, s, sf = pf[k]
-            fval, _ = _at(self._ser_f, t, self._tol, self._span)
-            if fval is _NONE or fval is _WAIT or fval is _AFTER:
-                self.inputs[_FORCE].unmatched += 1
-                if self._transfer_measured:
-                    self._emit_tractor(t, rx, s, sf, math.nan)
-            else:
-                self._emit_measured_tractor(t, fval, v, power, rx, s, sf)
-            k += 1
-        del pf[:k]
+    def _force_settled_tractor(self, item: tuple, f) -> None:
+        t, v, power, rx, s, sf = item
+        if f is not _NONE:
+            self._emit_measured_tractor(t, f, v, power, rx, s, sf)
+        elif self._transfer_measured:
+            self._emit_tractor(t, rx, s, sf, math.nan)
 
     def _emit_measured_tractor(self, t: int, f: float, v: float, power: float, rx: int,
                                s: float, sf: float) -> None:
