@@ -313,12 +313,12 @@ def test_non_ascii_joint_names_fall_back_to_the_library():
 
 @pytest.mark.parametrize('frame', ['', 'b', 'base_link', 'a_frame_of_seventeen'])
 def test_stamped_packer_reads_back_with_rosbags(store, frame):
-    """The outputs' packer, both call forms (sec/nanosec and all values; integer ns and the
-    first values, the rest zero), against the rosbags deserializer: every frame-id length
-    (all alignments of the doubles)."""
+    """The outputs' packer (integer ns stamp; all values, or the first values and the rest
+    zero) against the rosbags deserializer: every frame-id length (all alignments of the
+    doubles)."""
     from tire_traction.signals import stamped_packer
     t = 1_797_000_123_456_789_012
-    v3 = stamped_packer(frame, 3)(*divmod(t, 10**9), 0.25, -1.5, 3.0)
+    v3 = stamped_packer(frame, 3)(t, 0.25, -1.5, 3.0)
     m = store.deserialize_cdr(v3, 'geometry_msgs/msg/Vector3Stamped')
     assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == \
         (*divmod(t, 10**9), frame)

@@ -200,16 +200,18 @@ class JointStateReader:
 
 
 def stamped_packer(frame_id: str, n_doubles: int, n_values: Optional[int] = None):
-    """CDR (little endian, XCDR1) packer for ``Header + n float64`` messages.
-
-    Without ``n_values``: ``packer(sec, nanosec, *values) -> bytes`` (all ``n_doubles``
-    values).  With ``n_values``: ``packer(stamp_ns, *values) -> bytes`` taking the stamp in
-    integer nanoseconds and ``n_values`` values, the remaining doubles zero (one Python call
-    per message: this is the node's output path, four messages per input triple).
+    """CDR (little endian, XCDR1) packer for ``Header + n float64`` messages:
+    ``packer(stamp_ns, *values) -> bytes`` with the stamp in integer nanoseconds and
+    ``n_values`` values (default: all ``n_doubles``), the remaining doubles zero.  One Python
+    call per message: this is the node's output path, four messages per input triple.
 
     Vector3Stamped is header + 3 doubles, WrenchStamped header + 6 doubles; alignment of the
     doubles is 8 relative to the payload start (after the 4-byte encapsulation header).
     """
+    if n_values is None:
+        n_values = n_doubles
+    if not 0 < n_values <= n_doubles:
+        raise ValueError(f"n_values {n_values} not in 1..{n_doubles}")
     fb = frame_id.encode() + b"\x00"
     off = 4 + 4 + 4 + len(fb)
     pad = (-off) % 8
@@ -217,12 +219,6 @@ def stamped_packer(frame_id: str, n_doubles: int, n_values: Optional[int] = None
     enc = b"\x00\x01\x00\x00"
     n = len(fb)
     pack = st.pack
-    if n_values is None:
-        def packer(sec, nsec, *values):
-            return pack(enc, sec, nsec, n, fb, *values)
-        return packer
-    if not 0 < n_values <= n_doubles:
-        raise ValueError(f"n_values {n_values} not in 1..{n_doubles}")
     zeros = (0.0,) * (n_doubles - n_values)
     g = 1_000_000_000
     if n_values == 1 and not zeros:
