@@ -158,10 +158,8 @@ def make_emitters(packers: Dict[str, Callable], publish: Dict[str, Callable],
                   channels: Optional[Dict[str, int]] = None) -> Dict[str, Callable]:
     """``{key: emit(stamp_ns, receipt_ns, *values)}``: pack, log (``log(channel, bytes,
     receipt_ns)``, before publishing, so an interrupt never leaves a published message
-    unlogged), publish (``publish[key](bytes)``, may be absent).
-
-    (One closure per combination of log / publish, and one value or several: the emitters
-    run four times per input triple in the node, so they test nothing per call.)"""
+    unlogged), publish (``publish[key](bytes)``, may be absent).  One-value outputs get an
+    emitter without ``*values`` (four emitters run per input triple in the node)."""
     out = {}
     for key, pack in packers.items():
         pub = publish.get(key)
@@ -173,21 +171,13 @@ def make_emitters(packers: Dict[str, Callable], publish: Dict[str, Callable],
 
 
 def _emitter(pack, pub, log, ch, one):
-    if one:
-        if log is not None and pub is not None:
-            def emit(stamp_ns, receipt_ns, a):
-                b = pack(stamp_ns, a)
+    if one:                 # (no *values packing: most outputs carry one value)
+        def emit(stamp_ns, receipt_ns, a):
+            b = pack(stamp_ns, a)
+            if log is not None:
                 log(ch, b, receipt_ns)
+            if pub is not None:
                 pub(b)
-        elif log is not None:
-            def emit(stamp_ns, receipt_ns, a):
-                log(ch, pack(stamp_ns, a), receipt_ns)
-        elif pub is not None:
-            def emit(stamp_ns, receipt_ns, a):
-                pub(pack(stamp_ns, a))
-        else:
-            def emit(stamp_ns, receipt_ns, a):
-                pack(stamp_ns, a)
         return emit
 
     def emit(stamp_ns, receipt_ns, *values):
