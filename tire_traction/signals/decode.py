@@ -202,9 +202,6 @@ class WheelGroups:
             return ((vel[0] / self.rolling_radius, math.nan),)
         eff = r.effort
         if not self.groups:
-            if len(vel) == 1:                  # the usual case: one joint
-                w = vel[0]
-                return ((w, eff[0] * w if eff is not None else math.nan),)
             if len(vel) > 1:
                 lo, hi = min(vel), max(vel)
                 scale = max(abs(lo), abs(hi))
