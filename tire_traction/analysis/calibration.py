@@ -62,7 +62,7 @@ from .segmentation import SegmentationConfig
 __all__ = ["CalibrationPoint", "FittedParameter", "CalibrationResult", "CalibrationError",
            "PLAUSIBLE_BOUNDS", "DEFAULT_FIT", "calibrate", "parameter_bounds", "read_points",
            "write_params_yaml", "format_result", "Predictor", "FitAssessment", "assess_fit",
-           "TractorPredictor"]
+           "TractorPredictor", "segmentation_points"]
 
 #: bounds [paper units] tightened from PARAMETERS to plausible agricultural soil values
 #: (Wong, *Theory of Ground Vehicles*, ch. 2 soil tables: c up to ~70 kPa, phi ~10-45 deg,
@@ -661,6 +661,10 @@ def read_points(bag, config=None, wheel_topic="/wheel_speed", ground_topic="/gro
     topics = RunTopics.make(wheel_topic, ground_topic, force_topic, joint)
     segmenter, info = stream_run(bag, topics, config=cfg, progress=False)
     seg = segmenter.finish()
-    pts = [CalibrationPoint(p.slip, p.measured_net_traction_n, p.standard_error_n, p.n)
-           for p in seg.points]
-    return pts, seg, info
+    return segmentation_points(seg), seg, info
+
+
+def segmentation_points(seg) -> List[CalibrationPoint]:
+    """The points of a segmented run (slip [-], mean net traction [N], SE [N], n_i)."""
+    return [CalibrationPoint(p.slip, p.measured_net_traction_n, p.standard_error_n, p.n)
+            for p in seg.points]

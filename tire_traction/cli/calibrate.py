@@ -10,9 +10,9 @@ import argparse
 import os
 import sys
 
-from ..analysis.calibration import (CalibrationError, TractorPredictor, calibrate,
-                                    format_result, parameter_bounds, read_points,
-                                    write_params_yaml)
+from ..analysis.calibration import (CalibrationError, format_result, parameter_bounds,
+                                    read_points, write_params_yaml)
+from ..analysis.runscore import calibrate_run
 from ..bagio import BagError
 from ..errors import AnalysisError, ModelError, ParameterError
 from ..model import MODEL_KINDS
@@ -101,10 +101,8 @@ def main(argv=None) -> int:
         warn(PROG, w)
 
     try:
-        predictor = (TractorPredictor(params, setup["vehicle"], args.model)
-                     if setup is not None else None)
-        res = calibrate(pts, params, args.model, names, cross_validate=not args.no_cv,
-                        predictor=predictor)
+        res = calibrate_run(pts, params, args.model, names, cross_validate=not args.no_cv,
+                            setup=setup)
     except (CalibrationError, ParameterError, ModelError) as exc:
         return error(PROG, str(exc))
     if setup is not None:

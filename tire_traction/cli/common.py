@@ -3,11 +3,10 @@ replay / calibrate / estimate, output-path checks, JSON conversion, one-line err
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 
-import numpy as np
+from ..analysis.runscore import jsonable, tractor_header, tractor_setup
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
            "run_topics", "check_outputs", "jsonable", "error", "warn", "load_model_params",
@@ -120,21 +119,6 @@ def check_outputs(options: dict, force: bool):
     return None
 
 
-def jsonable(x):
-    """NaN/inf -> None, numpy scalars -> Python, recursively."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        return jsonable(x.item())
-    return x
-
-
 def error(prog: str, msg, warnings=()) -> int:
     """Print the warnings that explain an error, then ``prog: error: msg``; return 2."""
     for w in warnings:
@@ -154,38 +138,22 @@ def given(argv, option) -> bool:
 
 
 def vehicle_setup(args, argv):
-    """The tractor level of ``--params`` (docs/tractor.md): ``None`` for the single-wheel
+    """The tractor level of ``--params`` (docs/tractor.md;
+    :func:`tire_traction.analysis.runscore.tractor_setup`): ``None`` for the single-wheel
     case, else a dict with the validated vehicle parameters ``vehicle``, the rear ``joints``,
     the driven axles' ``power_joints``, the rear ``rolling_radius_m``; sets ``args.joint``
     and ``args.rolling_radius`` unless given on the command line.  ParameterError for bad
     vehicle parameters."""
-    from tire_traction.config import (NODE_NAME, is_tractor, load_params_file,
-                                      validate_vehicle, vehicle_parameters_from_file)
-    from tire_traction.config.params_file import NODE_FILE_NAMES
-    if not args.params:
+    setup = tractor_setup(args.params)
+    if setup is None:
         return None
-    vp = validate_vehicle(vehicle_parameters_from_file(args.params))
-    if not is_tractor(vp):
-        return None
-    node = load_params_file(args.params, NODE_NAME, known=NODE_FILE_NAMES)
-    rear = list(vp['axle.rear.joints'] or ())
-    power = rear + (list(vp['axle.front.joints'] or ()) if vp['axle.front.driven'] else [])
-    if vp['axle.front.driven'] and vp['axle.front.wheels'] and not vp['axle.front.joints']:
-        power = []              # the front axle's input power is not measured
-    r = vp['axle.rear.rolling_radius_m']
-    r = float(node.get('rolling_radius_m', 0.79) if r is None else r)
-    if not given(argv, '--joint') and rear:
-        args.joint = ','.join(rear)
+    if not given(argv, '--joint') and setup['joints']:
+        args.joint = ','.join(setup['joints'])
     if not given(argv, '--rolling-radius'):
-        args.rolling_radius = r
-    return {'vehicle': vp, 'joints': rear, 'power_joints': power, 'rolling_radius_m': r}
+        args.rolling_radius = setup['rolling_radius_m']
+    return setup
 
 
 def vehicle_header(setup, params_path):
     """The report's first line at the tractor level."""
-    return (f'TRACTOR LEVEL (vehicle.kind: tractor in {params_path}): slip = rear slip '
-            f'(joints {",".join(setup["joints"]) or "all"}, r = {setup["rolling_radius_m"]:g} '
-            'm); net traction = the tractor\'s drawbar pull P vs the drawbar force; '
-            'efficiency = tractive efficiency TE'
-            + (f' (input power of {",".join(setup["power_joints"])})'
-               if setup['power_joints'] else ''))
+    return tractor_header(setup, params_path)

@@ -217,10 +217,9 @@ def main(argv=None) -> int:
     except SystemExit as exc:
         return int(exc.code or 0)
 
-    from tire_traction.analysis.runs import stream_run
-    from tire_traction.analysis.scoring import score
+    from tire_traction.analysis.runscore import (replay_document, replay_run, run_models,
+                                                 run_topics_for)
     from tire_traction.bagio import BagError
-    from tire_traction.config import build_models, build_tractor
     from tire_traction.errors import AnalysisError, ModelError, ParameterError
 
     bad = check_outputs({'json': args.json, 'csv': args.csv, 'plot': args.plot}, args.force)
@@ -232,76 +231,35 @@ def main(argv=None) -> int:
         kinds = parse_models(args.models)
         p = load_model_params(args.params)
         setup = vehicle_setup(args, argv)
-        if setup is None:
-            models = build_models(p, kinds=kinds)
-        else:
-            models = {k: build_tractor(p, setup['vehicle'], k, setup['rolling_radius_m'])
-                      for k in kinds}
+        models = run_models(p, kinds, setup)
     except (ParameterError, ModelError, OSError) as exc:
         return error(PROG, f'parameters: {exc}' if not isinstance(exc, ModelError)
                      or exc.name != '--models' else exc)
 
     try:
         cfg = segmentation_config(args)
-        topics = run_topics(args)
-        if setup is not None and setup['power_joints']:
-            from dataclasses import replace
-            topics = replace(topics, power_joints=tuple(setup['power_joints']))
+        topics = run_topics_for(run_topics(args), setup)
     except AnalysisError as exc:
         return error(PROG, exc)
 
     try:
-        stream, info = stream_run(args.bag, topics, cfg)
+        run = replay_run(args.bag, topics, cfg, models, setup)
     except BagError as exc:
         return error(PROG, exc, getattr(exc, 'warnings', ()))
     except OSError as exc:
         return error(PROG, f'{args.bag}: {exc}')
-    warnings = list(info.warnings)
-    try:
-        seg = stream.finish()
     except AnalysisError as exc:   # its warnings: the run's and the segmenter's
-        return error(PROG, f'{args.bag}: {exc}', getattr(exc, 'warnings', None) or warnings)
-    warnings += seg.warnings
-    if setup is not None and not setup['power_joints'] and seg.has_torque:
-        seg.has_torque = False       # the torque seen is the rear axle's only: no TE measured
-        warnings.append('no measured tractive efficiency: the front axle is driven but '
-                        'axle.front.joints is not set (its input power is not measured)')
-    for w in warnings:
+        return error(PROG, f'{args.bag}: {exc}', getattr(exc, 'warnings', ()))
+    for w in run.warnings:
         warn(PROG, w)
 
-    result = score(seg, models)
+    result = run.result
     header = vehicle_header(setup, args.params) if setup is not None else None
     if not args.quiet:
-        print(format_report(result, seg, info, cfg, header))
+        print(format_report(result, run.seg, run.info, cfg, header))
 
     if args.json:
-        doc = result.as_json()
-        doc['passes'] = [{
-            'pass': p.index + 1, 'skipped': p.skipped, 'reason': p.reason,
-            'start_ns': p.start_ns, 'end_ns': p.end_ns, 'trim_start_ns': p.trim_start_ns,
-            'trim_end_ns': p.trim_end_ns, 'samples': p.samples,
-            'windows': int(p.window_force_n.size),
-            'window_net_traction_n': p.window_force_n.tolist(),
-            'window_slip': p.window_slip.tolist(), 'ground_speed_m_s': p.ground_speed_m_s,
-            'measured_efficiency': p.efficiency} for p in seg.passes]
-        doc['bag'] = info.as_dict()
-        doc['options'] = {'windows': cfg.windows, 'trim_s': cfg.trim_s,
-                          'trim_fraction': cfg.trim_fraction,
-                          'force_threshold_n': cfg.force_threshold_n,
-                          'min_speed_m_s': cfg.min_speed_m_s,
-                          'rolling_radius_m': cfg.rolling_radius_m,
-                          'max_gap_s': cfg.max_gap_s, 'min_pass_s': cfg.min_pass_s,
-                          'align_tolerance_s': cfg.align_tolerance_s,
-                          'topics': {'wheel': topics.wheel, 'ground': topics.ground,
-                                     'force': topics.force}, 'joints': list(topics.joints),
-                          'models': list(models), 'params': args.params}
-        doc['level'] = 'tractor' if setup is not None else 'single_wheel'
-        if setup is not None:
-            doc['vehicle'] = {'parameters': setup['vehicle'], 'joints': setup['joints'],
-                              'power_joints': setup['power_joints'],
-                              'rolling_radius_m': setup['rolling_radius_m'],
-                              'header': header}
-        doc['warnings'] = warnings
+        doc = replay_document(run, cfg, topics, models, args.params, setup, header)
         with open(args.json, 'w') as f:
             json.dump(jsonable(doc), f, indent=2)
             f.write('\n')

@@ -1,0 +1,171 @@
+"""The per-bag work of ``tire-traction replay`` and ``tire-traction calibrate``, as a library:
+the tractor-level set-up of a params file, the models to score, reading and segmenting a
+run, scoring it (the replay's result and its JSON document) and calibrating it.
+
+The two commands and ``tire-traction season`` (:mod:`tire_traction.season`) call these
+functions, so a season's numbers for a bag are those of the single-bag commands by
+construction.  SI units inside (N, m, slip 0-1).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from ..errors import AnalysisError
+
+__all__ = ["jsonable", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
+           "ReplayRun", "replay_run", "replay_document", "calibrate_run"]
+
+
+def jsonable(x):
+    """NaN/inf -> None, numpy scalars -> Python, recursively."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return jsonable(x.item())
+    return x
+
+
+# ----------------------------------------------------------------------------- tractor level
+def tractor_setup(params_path) -> Optional[dict]:
+    """The tractor level of a params file (docs/tractor.md): ``None`` without a file or for
+    the single-wheel case, else a dict with the validated vehicle parameters ``vehicle``, the
+    rear ``joints``, the driven axles' ``power_joints`` and the rear ``rolling_radius_m``
+    [m].  ParameterError for bad vehicle parameters."""
+    from ..config import (NODE_NAME, is_tractor, load_params_file, validate_vehicle,
+                          vehicle_parameters_from_file)
+    from ..config.params_file import NODE_FILE_NAMES
+    if not params_path:
+        return None
+    vp = validate_vehicle(vehicle_parameters_from_file(params_path))
+    if not is_tractor(vp):
+        return None
+    node = load_params_file(params_path, NODE_NAME, known=NODE_FILE_NAMES)
+    rear = list(vp['axle.rear.joints'] or ())
+    power = rear + (list(vp['axle.front.joints'] or ()) if vp['axle.front.driven'] else [])
+    if vp['axle.front.driven'] and vp['axle.front.wheels'] and not vp['axle.front.joints']:
+        power = []              # the front axle's input power is not measured
+    r = vp['axle.rear.rolling_radius_m']
+    r = float(node.get('rolling_radius_m', 0.79) if r is None else r)
+    return {'vehicle': vp, 'joints': rear, 'power_joints': power, 'rolling_radius_m': r}
+
+
+def tractor_header(setup, params_path) -> str:
+    """The report's first line at the tractor level."""
+    return (f'TRACTOR LEVEL (vehicle.kind: tractor in {params_path}): slip = rear slip '
+            f'(joints {",".join(setup["joints"]) or "all"}, r = {setup["rolling_radius_m"]:g} '
+            'm); net traction = the tractor\'s drawbar pull P vs the drawbar force; '
+            'efficiency = tractive efficiency TE'
+            + (f' (input power of {",".join(setup["power_joints"])})'
+               if setup['power_joints'] else ''))
+
+
+def run_models(params: Mapping[str, Any], kinds: Sequence[str], setup=None) -> dict:
+    """``{kind: model}`` scored by replay: the wheel models, or with ``setup`` (the tractor
+    level) the tractor with that wheel model on both axles."""
+    from ..config import build_models, build_tractor
+    if setup is None:
+        return build_models(params, kinds=list(kinds))
+    return {k: build_tractor(params, setup['vehicle'], k, setup['rolling_radius_m'])
+            for k in kinds}
+
+
+def run_topics_for(topics, setup=None):
+    """``topics`` with the driven axles' power joints of ``setup`` (the tractor level)."""
+    if setup is not None and setup['power_joints']:
+        return replace(topics, power_joints=tuple(setup['power_joints']))
+    return topics
+
+
+# ----------------------------------------------------------------------------- replay
+@dataclass
+class ReplayRun:
+    """One run read, segmented and scored as ``tire-traction replay`` does."""
+
+    seg: Any                    #: analysis.segmentation.SegmentationResult
+    info: Any                   #: analysis.runs.RunInfo
+    result: Any                 #: analysis.scoring.Score
+    warnings: List[str] = field(default_factory=list)   #: the run's and the segmenter's
+
+
+def replay_run(bag, topics, cfg, models: Mapping[str, Any], setup=None,
+               progress=None) -> ReplayRun:
+    """Read ``bag`` (flat memory), segment it with ``cfg``, score it against ``models``.
+
+    ``topics`` are the run's (:func:`run_topics_for` adds the tractor's power joints).
+    Raises the reader's BagError (with ``warnings``), OSError, and AnalysisError when no
+    pass is usable (its ``warnings``: the run's and the segmenter's)."""
+    from .runs import stream_run
+    from .scoring import score
+    stream, info = stream_run(bag, topics, cfg, progress=progress)
+    warnings = list(info.warnings)
+    try:
+        seg = stream.finish()
+    except AnalysisError as exc:
+        if not getattr(exc, 'warnings', None):
+            exc.warnings = warnings
+        raise
+    warnings += seg.warnings
+    if setup is not None and not setup['power_joints'] and seg.has_torque:
+        seg.has_torque = False       # the torque seen is the rear axle's only: no TE measured
+        warnings.append('no measured tractive efficiency: the front axle is driven but '
+                        'axle.front.joints is not set (its input power is not measured)')
+    return ReplayRun(seg, info, score(seg, models), warnings)
+
+
+def replay_document(run: ReplayRun, cfg, topics, models, params_path=None, setup=None,
+                    header=None) -> dict:
+    """The ``tire-traction replay --json`` document of ``run`` (not yet :func:`jsonable`)."""
+    seg, info = run.seg, run.info
+    doc = run.result.as_json()
+    doc['passes'] = [{
+        'pass': p.index + 1, 'skipped': p.skipped, 'reason': p.reason,
+        'start_ns': p.start_ns, 'end_ns': p.end_ns, 'trim_start_ns': p.trim_start_ns,
+        'trim_end_ns': p.trim_end_ns, 'samples': p.samples,
+        'windows': int(p.window_force_n.size),
+        'window_net_traction_n': p.window_force_n.tolist(),
+        'window_slip': p.window_slip.tolist(), 'ground_speed_m_s': p.ground_speed_m_s,
+        'measured_efficiency': p.efficiency} for p in seg.passes]
+    doc['bag'] = info.as_dict()
+    doc['options'] = {'windows': cfg.windows, 'trim_s': cfg.trim_s,
+                      'trim_fraction': cfg.trim_fraction,
+                      'force_threshold_n': cfg.force_threshold_n,
+                      'min_speed_m_s': cfg.min_speed_m_s,
+                      'rolling_radius_m': cfg.rolling_radius_m,
+                      'max_gap_s': cfg.max_gap_s, 'min_pass_s': cfg.min_pass_s,
+                      'align_tolerance_s': cfg.align_tolerance_s,
+                      'topics': {'wheel': topics.wheel, 'ground': topics.ground,
+                                 'force': topics.force}, 'joints': list(topics.joints),
+                      'models': list(models), 'params': params_path}
+    doc['level'] = 'tractor' if setup is not None else 'single_wheel'
+    if setup is not None:
+        doc['vehicle'] = {'parameters': setup['vehicle'], 'joints': setup['joints'],
+                          'power_joints': setup['power_joints'],
+                          'rolling_radius_m': setup['rolling_radius_m'],
+                          'header': header}
+    doc['warnings'] = list(run.warnings)
+    return doc
+
+
+# ----------------------------------------------------------------------------- calibrate
+def calibrate_run(points, params: Mapping[str, Any], model: str = 'elliptic',
+                  names: Optional[Sequence[str]] = None, *, cross_validate: bool = True,
+                  setup=None):
+    """``tire-traction calibrate``'s fit: ``model``'s ``names`` (default: its soil values)
+    fitted to ``points`` (``calibration.segmentation_points`` of a segmented run); with
+    ``setup`` (the tractor level) the tractor's drawbar pull.  Raises CalibrationError,
+    ParameterError, ModelError as :func:`tire_traction.analysis.calibration.calibrate`."""
+    from .calibration import TractorPredictor, calibrate
+    predictor = (TractorPredictor(params, setup['vehicle'], model)
+                 if setup is not None else None)
+    return calibrate(points, params, model, names, cross_validate=cross_validate,
+                     predictor=predictor)
