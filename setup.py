@@ -6,6 +6,8 @@ Two ways in, both from this one file:
   (setup.cfg points the scripts there, which is where ``ros2 run`` looks), plus the
   ament index marker and ``share/tire_traction/package.xml``;
 * the pip way, ``pip install -e .`` -> console scripts in the venv's ``bin/``.
+
+Both install ``tire_traction/schemas/*.schema.json`` (package data) beside the modules.
 """
 import os
 from glob import glob
@@ -44,6 +46,8 @@ setup(
     name=package_name,
     version='0.2.0',
     packages=find_packages(include=[package_name, package_name + '.*']),
+    # the JSON Schemas of the --json documents (tire_traction.schemas, docs/json.md)
+    package_data={package_name + '.schemas': ['*.schema.json']},
     data_files=data_files,
     install_requires=[
         'setuptools',
@@ -57,7 +61,9 @@ setup(
         'matplotlib',
         'tqdm',
     ],
-    extras_require={'test': ['pytest', 'hypothesis']},
+    # jsonschema: only tire_traction.schemas.validate / errors need it (the tests do)
+    extras_require={'test': ['pytest', 'hypothesis', 'jsonschema'],
+                    'schemas': ['jsonschema']},
     zip_safe=True,
     maintainer='tire_traction maintainers',
     maintainer_email='tire_traction@example.com',

@@ -21,16 +21,17 @@ ROS = ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'nav_msgs',
 ALLOWED = {
     'errors': set(),
     'resources': set(),
+    'schemas': {'errors'},
     'model': {'errors'},
     'config': {'errors', 'model'},
     'bagio': {'errors'},
     'signals': {'errors'},
-    'analysis': {'errors', 'model', 'config', 'signals', 'bagio'},
+    'analysis': {'errors', 'model', 'config', 'signals', 'bagio', 'schemas'},
     'synth': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'estimator': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'playback': {'errors', 'bagio', 'signals'},
     'cli': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'synth', 'estimator',
-            'playback', 'resources'},
+            'playback', 'resources', 'schemas'},
 }
 #: third-party packages a layer may import (besides numpy, scipy and the standard library)
 THIRD_PARTY = {
@@ -39,6 +40,7 @@ THIRD_PARTY = {
     'signals': {'mcap', 'mcap_ros2', 'rosbags'},
     'bagio': {'mcap', 'rosbags', 'yaml', 'zstandard', 'lz4'},
     'analysis': {'tqdm'},
+    'schemas': {'jsonschema'},
 }
 RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.playback.player'}
 

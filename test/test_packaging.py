@@ -19,6 +19,8 @@ ROSDEP_PYTHON_KEYS = {
     'python3-matplotlib': 'matplotlib', 'python3-tqdm': 'tqdm',
     'python3-rosbags-pip': 'rosbags (pip)', 'mcap-ros2-support': 'mcap-ros2-support (pip)',
     'python3-pytest': 'pytest', 'python3-hypothesis': 'hypothesis',
+    # looked up at ros/rosdistro 8468e88cc (2026-12): debian/ubuntu python3-jsonschema
+    'python3-jsonschema': 'jsonschema',
 }
 #: ROS packages (released in Jazzy: jazzy/distribution.yaml)
 ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
@@ -32,6 +34,9 @@ IMPORT_TO_KEY = {
     'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'mcap-ros2-support',
     'lz4': 'mcap-ros2-support',
 }
+#: imported by an optional part only (tire_traction.schemas.validate): a test_depend and a
+#: setup.py extra, not an exec_depend, imported inside functions
+OPTIONAL_IMPORTS = {'jsonschema': 'python3-jsonschema'}
 
 
 def _deps():
@@ -59,6 +64,10 @@ def test_every_third_party_import_is_a_dependency():
             elif isinstance(n, ast.ImportFrom) and not n.level and n.module:
                 found.add(n.module.split('.')[0])
     found -= set(sys.stdlib_module_names) | {'tire_traction', '__future__'}
+    for mod, key in OPTIONAL_IMPORTS.items():
+        assert key in deps['test_depend'], f'{mod}: add <test_depend>{key}'
+        assert f"'{mod}'" in (REPO / 'setup.py').read_text(), f'{mod}: a setup.py extra'
+        found.discard(mod)
     for mod in sorted(found):
         if mod in ROS_PACKAGES:
             assert mod in have, f'{mod} imported but not an exec_depend'
@@ -108,4 +117,4 @@ def test_non_editable_install_finds_its_bag_from_another_directory(tmp_path):
     assert r.returncode == 0, r.stderr
     import json
     m = json.loads(out.read_text())['metrics']['elliptic']
-    assert m['mad'] == pytest.approx(307.2, abs=0.1)
+    assert m['mad_n'] == pytest.approx(307.2, abs=0.1)

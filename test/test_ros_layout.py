@@ -170,6 +170,18 @@ def test_install_layout(workspace):
                     f'{src}/{f.name} not installed into share/{PKG}/{dest}'
 
 
+def test_install_has_the_json_schemas(workspace):
+    """tire_traction/schemas/*.schema.json are package data: installed beside the modules
+    (docs/json.md), each one byte for byte."""
+    prefix = workspace['install'] / PKG
+    found = {p.name: p for p in prefix.glob(f'lib/python3*/site-packages/{PKG}/schemas/*')}
+    source = sorted((REPO / PKG / 'schemas').glob('*.schema.json'))
+    assert source, 'no schema in the source tree'
+    for f in source:
+        assert f.name in found, f'{PKG}/schemas/{f.name} not installed (setup.py package_data)'
+        assert found[f.name].read_bytes() == f.read_bytes(), f.name
+
+
 def test_scripts_interpreter_can_import_rclpy(workspace):
     script = workspace['install'] / PKG / 'lib' / PKG / 'estimator'
     first = script.read_text().splitlines()[0]

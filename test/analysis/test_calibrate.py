@@ -50,7 +50,8 @@ def test_recovery_result_contents():
     assert res.params["soil.cohesion_kpa"] == res.parameters["soil.cohesion_kpa"].value
     validate(res.params)
     assert res.predicted_cv is not None and res.predicted_cv.shape == (9,)
-    assert set(res.cross_validated) == {"r2", "pw95ci_percent", "mad", "rmsd", "msad", "rmssd"}
+    assert set(res.cross_validated) == {"r2", "pw95ci_percent", "mad_n", "rmsd_n", "msad",
+                                        "rmssd"}
     # out of sample is worse than in sample
     assert res.cross_validated["rmssd"] >= res.after["rmssd"]
     assert res.s2 == pytest.approx(res.chi2 / 7)

@@ -34,8 +34,13 @@ def test_online_report_json_and_plot_of_the_bundled_run(tmp_path, capsys):
     assert doc["inside_offline_from_pass"] == 6
     assert [h["pass"] for h in doc["history"]] == list(range(1, 10))
     for h in doc["history"]:
-        assert set(h) == {"t_s", "pass", "values", "ci95"}
+        assert set(h) == {"t_s", "pass", "values", "ci95", "determined", "passes_used"}
         assert set(h["values"]) == set(h["ci95"]) == set(NAMES)
+        # determined exactly when the entry has intervals; passes used grow with the passes
+        assert h["determined"] == (h["ci95"][NAMES[0]][0] is not None)
+        assert 0 <= h["passes_used"] <= h["pass"]
+    assert not doc["history"][0]["determined"] and doc["history"][-1]["determined"]
+    assert doc["history"][-1]["passes_used"] == 9
     t = [h["t_s"] for h in doc["history"]]
     assert all(b > a for a, b in zip(t, t[1:])) and 0 < t[0] < t[-1] < 13 * 60
     assert doc["history"][0]["ci95"][NAMES[0]] == [None, None]   # one pass: undetermined
@@ -58,7 +63,7 @@ def test_existing_outputs_are_refused_without_force(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--json", "x.json"], "go with --online"),
+    (["--plot", "x.png"], "go with --online"),
     (["--online", "--fit", "soil.bogus"], "soil.bogus"),
     (["--online", "--fit", "model.kind"], "is a choice"),
     (["--online", "--out", "p.yaml"], "--out is not used with --online"),

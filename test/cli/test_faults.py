@@ -123,4 +123,4 @@ def test_replay_steady_run_with_constant_force_reports_undefined_measures(tmp_pa
     m = json.loads(out.read_text())['metrics']['elliptic']
     assert m['msad'] is None and m['rmssd'] is None and m['pw95ci_percent'] is None
     assert 'standard error' in m['undefined']['msad']
-    assert m['mad'] is not None and m['rmsd'] is not None
+    assert m['mad_n'] is not None and m['rmsd_n'] is not None

@@ -49,10 +49,9 @@ def test_table2_round_trip_through_the_bundled_bag(bundled):
 def test_table5_net_traction(bundled):
     assert set(bundled['metrics']) == {'constant', 'elliptic'}
     for kind, m in bundled['metrics'].items():
-        assert m['unit'] == 'N', (kind, m)                # MAD and RMSD in N
         assert m['r2'] >= 0.90, (kind, m)
-        assert m['mad'] <= 450, (kind, m)
-        assert m['rmsd'] <= 550, (kind, m)
+        assert m['mad_n'] <= 450, (kind, m)                # MAD and RMSD in N
+        assert m['rmsd_n'] <= 550, (kind, m)
 
 
 def test_replay_scores_equal_table2_scores_every_measure(bundled):
@@ -67,9 +66,10 @@ def test_replay_scores_equal_table2_scores_every_measure(bundled):
     for kind, m in bundled['metrics'].items():
         ref = metrics.goodness_of_fit(models[kind].net_traction(t2[:, 0] / 100),
                                       t2[:, 1] * 1e3, t2[:, 2] * 1e3, 9)
-        for key, tol in (('r2', 5e-4), ('pw95ci_percent', 0.05), ('mad', 0.5),
-                         ('rmsd', 0.5), ('msad', 5e-3), ('rmssd', 5e-3)):
-            assert m[key] == pytest.approx(getattr(ref, key), abs=tol), (kind, key)
+        for key, tol in (('r2', 5e-4), ('pw95ci_percent', 0.05), ('mad_n', 0.5),
+                         ('rmsd_n', 0.5), ('msad', 5e-3), ('rmssd', 5e-3)):
+            assert m[key] == pytest.approx(getattr(ref, key.removesuffix('_n')), abs=tol), \
+                (kind, key)
     # regression pins of this code's output (docs/replay.md's table), not the paper's numbers
     # (the paper prints Pw95CI 66.7 / 55.6 % and MSAD 3.122 / 3.065: model/paper.TABLE5)
     pins = {'constant': (55.6, 2.311, 3.198), 'elliptic': (33.3, 2.760, 3.105)}
@@ -93,8 +93,8 @@ def test_scaled_measures_follow_from_the_printed_points(bundled):
         assert met['rmssd'] == pytest.approx(math.sqrt(np.mean(z ** 2)), rel=1e-9)
         inside = np.abs(m - d) <= stats.t.ppf(0.975, n - 1) * se
         assert met['pw95ci_percent'] == pytest.approx(100 * inside.mean())
-        assert met['mad'] == pytest.approx(np.abs(m - d).mean(), rel=1e-9)
-        assert met['rmsd'] == pytest.approx(math.sqrt(np.mean((m - d) ** 2)), rel=1e-9)
+        assert met['mad_n'] == pytest.approx(np.abs(m - d).mean(), rel=1e-9)
+        assert met['rmsd_n'] == pytest.approx(math.sqrt(np.mean((m - d) ** 2)), rel=1e-9)
 
 
 @pytest.mark.parametrize('windows', [4, 11])
@@ -121,14 +121,14 @@ def test_windows_option_is_the_number_of_windows_used(tmp_path, windows):
 
 def test_json_schema(bundled):
     p = bundled['points'][0]
-    assert set(p) == {'pass_number', 'slip', 'measured_net_traction_n', 'standard_error_n',
+    assert set(p) == {'pass', 'slip', 'measured_net_traction_n', 'standard_error_n',
                       'ci95_halfwidth_n', 'n', 'predicted_net_traction_n'}
-    assert [q['pass_number'] for q in bundled['points']] == list(range(1, 10))
+    assert [q['pass'] for q in bundled['points']] == list(range(1, 10))
     assert set(p['predicted_net_traction_n']) == {'constant', 'elliptic'}
     for m in bundled['metrics'].values():
-        assert set(m) == {'r2', 'pw95ci_percent', 'mad', 'rmsd', 'msad', 'rmssd', 'points',
-                          'undefined', 'unit'}
-        assert m['points'] == 9 and m['undefined'] == {} and m['unit'] == 'N'
+        assert set(m) == {'r2', 'pw95ci_percent', 'mad_n', 'rmsd_n', 'msad', 'rmssd',
+                          'points', 'undefined'}
+        assert m['points'] == 9 and m['undefined'] == {}
     assert 'efficiency' not in bundled          # no torque in the bundled bag
     assert len(bundled['passes']) == 9 and bundled['bag']['truncated'] is False
     assert set(bundled['bag']) == {'path', 'storage', 'messages_read', 'truncated', 'topics',

@@ -71,9 +71,9 @@ def test_replay_scores_the_tractor_on_the_mfwd_bag(tmp_path, capsys):
     assert len(doc['points']) == 8
     m = doc['metrics']
     # the bag was made from the elliptic tractor: it fits to the noise, the baselines don't
-    assert m['elliptic']['r2'] > 0.99 and m['elliptic']['mad'] < 300.0
+    assert m['elliptic']['r2'] > 0.99 and m['elliptic']['mad_n'] < 300.0
     assert m['elliptic']['pw95ci_percent'] >= 75.0
-    assert m['brixius']['mad'] > 10 * m['elliptic']['mad']
+    assert m['brixius']['mad_n'] > 10 * m['elliptic']['mad_n']
     eff = doc['efficiency']['metrics']['elliptic']
     assert eff['mad'] < 0.03                    # TE vs F v / sum(T omega) of all 4 wheels
     for p in doc['points']:

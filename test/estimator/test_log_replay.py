@@ -65,4 +65,4 @@ def test_node_log_scores_the_same_as_the_bag(ros, tmp_path):
     log_points, log_metrics = _scores(logs[0], tmp_path / "log.json")
     assert log_points == bag_points
     assert log_metrics == bag_metrics
-    assert bag_metrics["elliptic"]["mad"] == pytest.approx(307, abs=1)
+    assert bag_metrics["elliptic"]["mad_n"] == pytest.approx(307, abs=1)

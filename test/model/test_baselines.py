@@ -191,7 +191,6 @@ def test_replay_scores_all_four_models(tmp_path):
                         "--quiet"]) == 0
     doc = json.loads(out.read_text())
     assert list(doc["metrics"]) == ["constant", "elliptic", "brixius", "wismer_luth"]
-    assert doc["metrics"]["brixius"]["unit"] == "N"
-    assert doc["metrics"]["brixius"]["mad"] == pytest.approx(2851, abs=1)
-    assert doc["metrics"]["wismer_luth"]["mad"] == pytest.approx(3204, abs=1)
+    assert doc["metrics"]["brixius"]["mad_n"] == pytest.approx(2851, abs=1)
+    assert doc["metrics"]["wismer_luth"]["mad_n"] == pytest.approx(3204, abs=1)
     assert (tmp_path / "four.png").stat().st_size > 10_000

@@ -144,7 +144,9 @@ class CalibrationResult:
     predicted_before: np.ndarray
     predicted_after: np.ndarray
     predicted_cv: Optional[np.ndarray]      #: leave-one-pass-out predictions (None: not run)
-    before: Dict[str, float]                #: metrics.goodness_of_fit at the initial values
+    #: metrics.goodness_of_fit at the initial values: r2, pw95ci_percent, mad_n, rmsd_n [N],
+    #: msad, rmssd
+    before: Dict[str, float]
     after: Dict[str, float]                 #: ... at the fitted values (in-sample)
     cross_validated: Optional[Dict[str, float]]   #: ... of the leave-one-out predictions
     chi2: float
@@ -218,8 +220,9 @@ def _arrays(points):
 
 
 def _metrics(pred, data, se, n) -> Dict[str, float]:
-    g = goodness_of_fit(pred, data, se, n)
-    return {k: getattr(g, k) for k in ("r2", "pw95ci_percent", "mad", "rmsd", "msad", "rmssd")}
+    """The six measures of the net traction, MAD and RMSD in N (``mad_n``, ``rmsd_n``)."""
+    g = goodness_of_fit(pred, data, se, n).as_json("n")
+    return {k: g[k] for k in ("r2", "pw95ci_percent", "mad_n", "rmsd_n", "msad", "rmssd")}
 
 
 class Predictor:
@@ -579,7 +582,7 @@ def format_result(res: CalibrationResult) -> str:
         cols.append(("leave-one-out", res.cross_validated))
     lines.append(f"{'':12}" + "".join(f"{c:>16}" for c, _ in cols))
     for label, key, fmt, div in [("r²", "r2", ".3f", 1), ("Pw95CI %", "pw95ci_percent", ".1f", 1),
-                                 ("MAD kN", "mad", ".3f", 1e3), ("RMSD kN", "rmsd", ".3f", 1e3),
+                                 ("MAD kN", "mad_n", ".3f", 1e3), ("RMSD kN", "rmsd_n", ".3f", 1e3),
                                  ("MSAD", "msad", ".3f", 1), ("RMSSD", "rmssd", ".3f", 1)]:
         lines.append(f"{label:12}" + "".join(f"{_g(m[key] / div, fmt):>16}" for _, m in cols))
     lines.append("")

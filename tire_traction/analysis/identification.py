@@ -219,9 +219,10 @@ class HistoryEntry:
     passes_used: int
 
     def as_dict(self) -> dict:
-        """The JSON form: ``{t_s, pass, values, ci95}``."""
+        """The JSON form: ``{t_s, pass, values, ci95, determined, passes_used}``."""
         return {"t_s": self.t_s, "pass": self.pass_number, "values": dict(self.values),
-                "ci95": {k: [lo, hi] for k, (lo, hi) in self.ci95.items()}}
+                "ci95": {k: [lo, hi] for k, (lo, hi) in self.ci95.items()},
+                "determined": self.determined, "passes_used": self.passes_used}
 
 
 @dataclass(frozen=True)

@@ -139,6 +139,16 @@ class GoodnessOfFit:
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    def as_json(self, unit: str = "") -> dict:
+        """The JSON form (docs/json.md): the measures, ``points`` and ``undefined``, with the
+        unit of the data in the keys of the two measures that carry it: ``unit="n"`` gives
+        ``mad_n`` and ``rmsd_n`` (forces in N), ``""`` gives ``mad`` and ``rmsd`` (ratios
+        such as the efficiency)."""
+        tail = f"_{unit}" if unit else ""
+        return {"r2": self.r2, "pw95ci_percent": self.pw95ci_percent,
+                f"mad{tail}": self.mad, f"rmsd{tail}": self.rmsd, "msad": self.msad,
+                "rmssd": self.rmssd, "points": self.points, "undefined": dict(self.undefined)}
+
 
 def goodness_of_fit(model, data, se, n) -> GoodnessOfFit:
     """All measures at once (:class:`GoodnessOfFit`); never raises for degenerate data.

@@ -124,7 +124,9 @@ def replay_run(bag, topics, cfg, models: Mapping[str, Any], setup=None,
 
 def replay_document(run: ReplayRun, cfg, topics, models, params_path=None, setup=None,
                     header=None) -> dict:
-    """The ``tire-traction replay --json`` document of ``run`` (not yet :func:`jsonable`)."""
+    """The ``tire-traction replay --json`` document of ``run`` (schema ``replay``,
+    docs/json.md; ``schema_version`` first; not yet :func:`jsonable`)."""
+    from ..schemas import stamp
     seg, info = run.seg, run.info
     doc = run.result.as_json()
     doc['passes'] = [{
@@ -153,7 +155,7 @@ def replay_document(run: ReplayRun, cfg, topics, models, params_path=None, setup
                           'rolling_radius_m': setup['rolling_radius_m'],
                           'header': header}
     doc['warnings'] = list(run.warnings)
-    return doc
+    return stamp('replay', doc)
 
 
 # ----------------------------------------------------------------------------- calibrate

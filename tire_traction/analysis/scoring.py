@@ -59,17 +59,24 @@ class Score:
         return list(self.metrics)
 
     def as_json(self) -> dict:
-        """The JSON layout (``tire-traction replay --json``): ``points``, ``metrics``
-        (``{model: {r2, pw95ci_percent, mad, rmsd, msad, rmssd, points, undefined, unit}}``,
-        MAD and RMSD in N) and, with torque, ``efficiency`` (``points``, ``metrics``)."""
-        doc = {"points": [dataclasses.asdict(p) for p in self.points],
-               "metrics": {k: {**g.as_dict(), "unit": "N"} for k, g in self.metrics.items()}}
+        """The scores in the JSON layout of ``tire-traction replay --json`` (docs/json.md):
+        ``points`` (``pass``, ``slip``, ``measured_net_traction_n``, ...), ``metrics``
+        (``{model: {r2, pw95ci_percent, mad_n, rmsd_n, msad, rmssd, points, undefined}}``,
+        MAD and RMSD in N) and, with torque, ``efficiency`` (``points``, ``metrics`` with
+        ``mad`` and ``rmsd`` as efficiency ratios)."""
+        doc = {"points": [_point_json(p) for p in self.points],
+               "metrics": {k: g.as_json("n") for k, g in self.metrics.items()}}
         if self.efficiency_points is not None:
             doc["efficiency"] = {
-                "points": [dataclasses.asdict(p) for p in self.efficiency_points],
-                "metrics": {k: {**g.as_dict(), "unit": "-"}
-                            for k, g in self.efficiency_metrics.items()}}
+                "points": [_point_json(p) for p in self.efficiency_points],
+                "metrics": {k: g.as_json() for k, g in self.efficiency_metrics.items()}}
         return doc
+
+
+def _point_json(point) -> dict:
+    """A point as JSON: its fields, ``pass_number`` written ``pass`` (as in ``passes``)."""
+    d = dataclasses.asdict(point)
+    return {"pass": d.pop("pass_number"), **d}
 
 
 def score(seg: SegmentationResult, models: Mapping[str, object]) -> Score:

@@ -7,7 +7,7 @@ parameters, unknown model or parameter name, ``--out`` exists without ``--force`
 from __future__ import annotations
 
 import argparse
-import os
+import json
 import sys
 
 from ..analysis.calibration import (CalibrationError, format_result, parameter_bounds,
@@ -16,8 +16,9 @@ from ..analysis.runscore import calibrate_run
 from ..bagio import BagError
 from ..errors import AnalysisError, ModelError, ParameterError
 from ..model import MODEL_KINDS
-from .common import (add_run_arguments, error, load_model_params, run_topics,
-                     segmentation_config, strip_ros_args, vehicle_header, vehicle_setup, warn)
+from .common import (add_run_arguments, check_outputs, error, json_document, load_model_params,
+                     run_topics, segmentation_config, strip_ros_args, vehicle_header,
+                     vehicle_setup, warn)
 
 __all__ = ["main"]
 
@@ -50,8 +51,10 @@ def _parser():
     ap.add_argument("--online", action="store_true",
                     help="run the node's online identification over the bag in stamp order "
                          "and report how its estimate converges (docs/identification.md)")
-    ap.add_argument("--json", metavar="OUT", help="--online: write the final estimate, the "
-                                                  "optimal slip and the history as JSON")
+    ap.add_argument("--json", metavar="OUT", help="write the result as JSON (docs/json.md): "
+                                                  "the fitted parameters, the goodness of fit "
+                                                  "and the points; --online: the final "
+                                                  "estimate, the optimal slip and the history")
     ap.add_argument("--plot", metavar="PNG", help="--online: draw each estimate with its "
                                                   "interval against time, the offline fit "
                                                   "as a line")
@@ -71,10 +74,11 @@ def main(argv=None) -> int:
     if args.online:
         from .calibrate_online import run
         return run(args, PROG, argv)
-    if args.json or args.plot or args.window is not None:
-        return error(PROG, "--json, --plot and --window go with --online")
-    if args.out and os.path.exists(args.out) and not args.force:
-        return error(PROG, f"--out {args.out} exists (use --force to overwrite)")
+    if args.plot or args.window is not None:
+        return error(PROG, "--plot and --window go with --online")
+    bad = check_outputs({"out": args.out, "json": args.json}, args.force)
+    if bad:
+        return error(PROG, bad)
     names = None
     if args.fit is not None:
         names = [s.strip() for s in args.fit.split(",") if s.strip()]
@@ -115,8 +119,8 @@ def main(argv=None) -> int:
         head = [f"tire-traction calibrate {info.path} --model {res.model} --fit "
                 f"{','.join(res.fit_names)}" + (f" --params {args.params}" if args.params else ""),
                 f"{len(pts)} passes; chi2 = {res.chi2:.4g}, dof = {res.dof}; net traction "
-                f"RMSD {res.after['rmsd'] / 1e3:.3f} kN fitted"
-                + (f", {res.cross_validated['rmsd'] / 1e3:.3f} kN leave-one-out"
+                f"RMSD {res.after['rmsd_n'] / 1e3:.3f} kN fitted"
+                + (f", {res.cross_validated['rmsd_n'] / 1e3:.3f} kN leave-one-out"
                    if res.cross_validated else ""),
                 "ILL-POSED FIT -- do not trust the fitted values blindly:" if res.ill_posed
                 else "well-posed fit"]
@@ -130,7 +134,43 @@ def main(argv=None) -> int:
             with open(args.out, "a") as fh:
                 fh.write("\n".join(vehicle_yaml_lines(setup["vehicle"])) + "\n")
         print(f"wrote {args.out}")
+    if args.json:
+        doc = _document(res, seg, info, args, setup)
+        with open(args.json, "w") as fh:
+            json.dump(doc, fh, indent=2)
+            fh.write("\n")
+        print(f"wrote {args.json}")
     return 0
+
+
+def _document(res, seg, info, args, setup) -> dict:
+    """The ``calibrate --json`` document (schema ``calibrate``, docs/json.md)."""
+    def loo(i):
+        return None if res.predicted_cv is None else res.predicted_cv[i]
+    return json_document("calibrate", {
+        "model": res.model, "fit": list(res.fit_names),
+        "parameters": {n: {"unit": fp.unit, "initial": fp.initial, "value": fp.value,
+                           "stderr": fp.stderr, "ci95": [fp.ci_low, fp.ci_high],
+                           "bounds": [fp.lower_bound, fp.upper_bound],
+                           "at_bound": fp.at_bound, "determined": fp.determined}
+                       for n, fp in res.parameters.items()},
+        "correlation": (None if res.correlation is None else
+                        {a: {b: res.correlation[i, j] for j, b in enumerate(res.fit_names)}
+                         for i, a in enumerate(res.fit_names)}),
+        "goodness_of_fit": {"before": res.before, "fitted": res.after,
+                            "leave_one_out": res.cross_validated},
+        "chi2": res.chi2, "dof": res.dof, "s2": res.s2, "t_quantile": res.t_quantile,
+        "ill_posed": res.ill_posed, "success": res.success, "message": res.message,
+        "evaluations": res.nfev,
+        "points": [{"pass": p.index + 1, "slip": res.slip[i],
+                    "measured_net_traction_n": res.data[i], "standard_error_n": res.se[i],
+                    "n": int(res.n[i]), "predicted_before_n": res.predicted_before[i],
+                    "predicted_fitted_n": res.predicted_after[i],
+                    "predicted_leave_one_out_n": loo(i)}
+                   for i, p in enumerate(seg.points)],
+        "level": "tractor" if setup is not None else "single_wheel",
+        "params": args.params, "out": args.out, "warnings": list(res.warnings),
+        "bag": info.as_dict()})
 
 
 if __name__ == "__main__":

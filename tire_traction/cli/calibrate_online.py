@@ -21,7 +21,7 @@ from ..analysis.identification import run_online
 from ..bagio import BagError
 from ..config import identify_parameters_from_file, identify_settings
 from ..errors import AnalysisError, ModelError, ParameterError
-from .common import (check_outputs, error, jsonable, load_model_params, run_topics,
+from .common import (check_outputs, error, json_document, load_model_params, run_topics,
                      segmentation_config, vehicle_header, vehicle_setup, warn)
 
 __all__ = ["run", "inside_from"]
@@ -197,9 +197,11 @@ def run(args, prog: str, argv=()) -> int:
                "history": [h.as_dict() for h in ident.history],
                "offline": offline, "inside_offline_from_pass": first,
                "model": ident.kind, "window_s": ident.settings.window_s,
-               "passes": ident.passes_seen, "rejected_passes": list(est.rejected)}
+               "passes": ident.passes_seen, "rejected_passes": list(est.rejected),
+               "bag": info.as_dict()}
+        doc = json_document("calibrate_online", doc)
         with open(args.json, "w") as fh:
-            json.dump(jsonable(doc), fh, indent=2)
+            json.dump(doc, fh, indent=2)
             fh.write("\n")
         print(f"wrote {args.json}")
     if args.plot:

@@ -9,8 +9,8 @@ import sys
 from ..analysis.runscore import jsonable, tractor_header, tractor_setup
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
-           "run_topics", "check_outputs", "jsonable", "error", "warn", "load_model_params",
-           "given", "vehicle_setup", "vehicle_header"]
+           "run_topics", "check_outputs", "json_document", "jsonable", "error", "warn",
+           "load_model_params", "given", "vehicle_setup", "vehicle_header"]
 
 
 def strip_ros_args(argv):
@@ -117,6 +117,14 @@ def check_outputs(options: dict, force: bool):
     if len(set(map(os.path.abspath, outs))) != len(outs):
         return f"{', '.join('--' + o for o in options)} must be different files"
     return None
+
+
+def json_document(name: str, body: dict) -> dict:
+    """The JSON document ``name`` (docs/json.md): ``schema_version`` (from the schema
+    ``tire_traction/schemas/<name>.schema.json``) first, then ``body``, made JSON-able
+    (:func:`jsonable`: NaN and inf as null)."""
+    from ..schemas import stamp
+    return jsonable(stamp(name, body))
 
 
 def error(prog: str, msg, warnings=()) -> int:

@@ -10,12 +10,13 @@ parameters and node parameters alike.  Exit 0 when the log was written; 2 for ba
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 import time
 from pathlib import Path
 
-from .common import error, strip_ros_args, warn
+from .common import check_outputs, error, json_document, strip_ros_args, warn
 
 __all__ = ["main"]
 
@@ -37,7 +38,10 @@ def _parser():
     ap.add_argument("--namespace", default="", metavar="NS",
                     help="namespace the node would run in: resolves its relative input "
                          "topics and names its outputs (default: none)")
-    ap.add_argument("--force", action="store_true", help="replace an existing --out")
+    ap.add_argument("--json", metavar="FILE",
+                    help="also write a summary as JSON (docs/json.md): messages in and out "
+                         "per topic, the model, the soil identification, the warnings")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out / --json")
     ap.add_argument("--quiet", action="store_true", help="no summary")
     return ap
 
@@ -55,6 +59,11 @@ def main(argv=None) -> int:
     from ..estimator.offline import estimate_bag
 
     out = Path(args.out or f"{Path(args.bag).resolve().name}_estimate")
+    bad = check_outputs({"json": args.json}, args.force)
+    if bad:
+        return error(PROG, bad)
+    if args.json and Path(args.json).resolve() == out.resolve():
+        return error(PROG, "--json and --out must be different paths")
     if out.exists():
         if not args.force:
             return error(PROG, f"--out {out} exists (use --force to replace it)")
@@ -96,7 +105,33 @@ def main(argv=None) -> int:
         soil = res.core.soil if res.core is not None else None
         if soil is not None and soil.current is not None:
             print(f"  soil identification: {soil.current.diagnostic()[1]}")
+    if args.json:
+        doc = _document(res, args)
+        with open(args.json, "w") as fh:
+            json.dump(doc, fh, indent=2)
+            fh.write("\n")
     return 0
+
+
+def _document(res, args) -> dict:
+    """The ``estimate --json`` document (schema ``estimate``, docs/json.md)."""
+    core = res.core
+    soil = core.soil if core is not None else None
+    est = soil.current if soil is not None else None
+    ident = None
+    if est is not None:
+        o = est.optimum
+        ident = {"determined": est.determined, "applied": est.applied,
+                 "passes_used": est.passes_used, "passes_seen": est.passes_seen,
+                 "reason": est.reason, "parameters": est.final_dict(),
+                 "optimal_slip": ({"slip": o.slip, "efficiency": o.efficiency}
+                                  if o is not None and o.found else None)}
+    return json_document("estimate", {
+        "bag": str(args.bag), "out": str(res.path), "namespace": args.namespace,
+        "params": args.params, "inputs": dict(res.inputs), "outputs": dict(res.outputs),
+        "model_error": (core.model_error or "no model") if core is not None
+        and core.model is None else None,
+        "soil_identification": ident, "warnings": list(res.warnings)})
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from ..errors import ModelError, ParameterError
 from ..model import MODEL_KINDS, SEMI_EMPIRICAL_KINDS, TractionModel
 from ..model.contact import pressure_distribution
 from ..model.paper import TABLE4
+from .common import json_document
 
 __all__ = ["main", "model_summary"]
 
@@ -180,7 +181,7 @@ def main(argv=None) -> int:
         if tractor is not None:
             doc["vehicle"] = _vehicle_summary(tractor, vehicle)
             doc["vehicle_curve"] = vcurve.rows()
-        Path(args.json).write_text(json.dumps(_jsonable(doc), indent=2))
+        Path(args.json).write_text(json.dumps(json_document("model", doc), indent=2))
     if args.plot:
         _plot(args.plot, models, slip, tractor, vcurve)
     if args.csv:
@@ -212,17 +213,6 @@ def main(argv=None) -> int:
 
 def _is_vehicle(name: str) -> bool:
     return name.startswith(("vehicle.", "axle."))
-
-
-def _jsonable(x):
-    """NaN -> None (JSON has no NaN), tuples -> lists, recursively."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x
 
 
 def _vehicle_summary(tractor, vehicle) -> dict:

@@ -259,9 +259,9 @@ def main(argv=None) -> int:
         print(format_report(result, run.seg, run.info, cfg, header))
 
     if args.json:
-        doc = replay_document(run, cfg, topics, models, args.params, setup, header)
+        doc = jsonable(replay_document(run, cfg, topics, models, args.params, setup, header))
         with open(args.json, 'w') as f:
-            json.dump(jsonable(doc), f, indent=2)
+            json.dump(doc, f, indent=2)
             f.write('\n')
     if args.csv:
         _write_csv(args.csv, result)
