@@ -17,7 +17,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: all venv test lint run run-tractor bench soak clean
+.PHONY: all venv test lint run run-tractor run-season bench soak clean
 
 all: test
 
@@ -47,6 +47,11 @@ run: $(STAMP)
 # the synthetic MFWD tractor (bags/mfwd_tractor) into the node in tractor mode
 run-tractor: $(STAMP)
 	$(VENV)/bin/tire-traction demo --bag mfwd
+
+# a synthetic season (2 tractors x 2 fields x 2 days, docs/season.md) scored on the local pool
+run-season: $(STAMP)
+	test -d out/season_bags || $(VENV)/bin/tire-traction make-bag --kind season out/season_bags
+	$(VENV)/bin/tire-traction season out/season_bags --tractor-params mfwd=config/mfwd_tractor.yaml --out out/season
 
 bench: $(STAMP)
 	$(VPY) bench/run_bench.py

@@ -63,7 +63,9 @@ setup(
     ],
     # jsonschema: only tire_traction.schemas.validate / errors need it (the tests do)
     extras_require={'test': ['pytest', 'hypothesis', 'jsonschema'],
-                    'schemas': ['jsonschema']},
+                    'schemas': ['jsonschema'],
+                    # tire-traction season --scheduler (docs/season.md); make test installs it
+                    'season': ['dask==2026.8.0', 'distributed==2026.8.0']},
     zip_safe=True,
     maintainer='tire_traction maintainers',
     maintainer_email='tire_traction@example.com',
@@ -77,6 +79,7 @@ setup(
             'replay = tire_traction.cli.replay:main',
             'estimate = tire_traction.cli.estimate:main',
             'play = tire_traction.cli.play:main',
+            'season = tire_traction.cli.season:main',
             'tire-traction = tire_traction.cli.main:main',
         ],
     },

@@ -30,8 +30,9 @@ ALLOWED = {
     'synth': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'estimator': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'playback': {'errors', 'bagio', 'signals'},
+    'season': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'field'},
     'cli': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'synth', 'estimator',
-            'playback', 'resources', 'schemas'},
+            'playback', 'resources', 'schemas', 'season'},
 }
 #: third-party packages a layer may import (besides numpy, scipy and the standard library)
 THIRD_PARTY = {
@@ -41,6 +42,7 @@ THIRD_PARTY = {
     'bagio': {'mcap', 'rosbags', 'yaml', 'zstandard', 'lz4'},
     'analysis': {'tqdm'},
     'schemas': {'jsonschema'},
+    'season': {'tqdm', 'yaml', 'mcap', 'matplotlib', 'distributed'},
 }
 RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.playback.player'}
 
@@ -100,7 +102,9 @@ def test_layer_imports(mod):
         assert not _internal(IMPORTS[mod]) - {'tire_traction'}
         return
     allowed = ALLOWED[layer] | {layer}
-    bad = sorted(m for m in _internal(IMPORTS[mod]) if _layer(m) not in allowed)
+    # the package root (its __version__; it imports nothing) is open to every layer
+    bad = sorted(m for m in _internal(IMPORTS[mod]) - {'tire_traction'}
+                 if _layer(m) not in allowed)
     assert not bad, f'{mod} ({layer}) imports {bad}; allowed layers: {sorted(allowed)}'
 
 

@@ -38,6 +38,9 @@ IMPORT_TO_KEY = {
 #: setup.py extra, not an exec_depend, imported inside functions
 OPTIONAL_IMPORTS = {'jsonschema': 'python3-jsonschema'}
 
+#: optional imports (a setup.py extra, imported only by the feature that needs them) -> extra
+OPTIONAL_IMPORTS = {'distributed': 'season'}     # tire-traction season --scheduler
+
 
 def _deps():
     root = ET.parse(REPO / 'package.xml').getroot()
@@ -69,6 +72,9 @@ def test_every_third_party_import_is_a_dependency():
         assert f"'{mod}'" in (REPO / 'setup.py').read_text(), f'{mod}: a setup.py extra'
         found.discard(mod)
     for mod in sorted(found):
+        if mod in OPTIONAL_IMPORTS:
+            assert f"'{OPTIONAL_IMPORTS[mod]}': [" in (REPO / 'setup.py').read_text(), mod
+            continue
         if mod in ROS_PACKAGES:
             assert mod in have, f'{mod} imported but not an exec_depend'
             continue

@@ -13,6 +13,7 @@ too.
 """
 from __future__ import annotations
 
+import itertools
 import sys
 from array import array
 from dataclasses import dataclass, field
@@ -90,6 +91,14 @@ class RunInfo:
     skipped: Dict[str, Dict[str, int]] = field(default_factory=dict)
     #: rosbag2 compression undone while reading ('', 'zstd file', 'zstd message')
     compression: str = ""
+    #: log times [ns] of the first and the last message of the three topics read (None: none)
+    start_ns: Optional[int] = None
+    end_ns: Optional[int] = None
+
+    @property
+    def duration_s(self) -> float:
+        """[s] from the first to the last message read (0 without messages)."""
+        return (self.end_ns - self.start_ns) / 1e9 if self.start_ns is not None else 0.0
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in ("path", "storage", "messages_read", "truncated",
@@ -158,8 +167,11 @@ def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = 0.79,
         k = 0
         wt, gt, ft = topics.wheel, topics.ground, topics.force
         nan = float("nan")
+        stream = bag.messages((wt, gt, ft))
+        first = next(stream, None)
+        raw = first
         try:
-            for raw in bag.messages((wt, gt, ft)):
+            for raw in (itertools.chain((first,), stream) if first is not None else ()):
                 t = raw.topic
                 try:
                     if t == ft:
@@ -209,7 +221,9 @@ def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = 0.79,
                        truncated=bag.truncated, bytes_read=bag.bytes_read,
                        bytes_total=bag.bytes_total, topics=bag.topic_types, wheel_type=wtype,
                        ground_type=gtype, warnings=warnings, skipped=skipped,
-                       compression=bag.compression)
+                       compression=bag.compression,
+                       start_ns=None if first is None else first.log_time_ns,
+                       end_ns=None if first is None else raw.log_time_ns)
         for code, topic in ((WHEEL, wt), (GROUND, gt), (FORCE, ft)):
             if sink.count(code) == 0:
                 why = ""

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import AnalysisError
 
-__all__ = ["jsonable", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
+__all__ = ["jsonable", "parse_models", "load_params", "segmentation_config", "run_topics",
+           "apply_tractor", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
            "ReplayRun", "replay_run", "replay_document", "calibrate_run"]
 
 
@@ -33,6 +34,65 @@ def jsonable(x):
     if isinstance(x, np.generic):
         return jsonable(x.item())
     return x
+
+
+# ----------------------------------------------------------------------------- run options
+def parse_models(text):
+    """The model kinds of ``--models`` (``all``: every kind); ModelError for unknown ones."""
+    from ..errors import ModelError
+    from ..model import MODEL_KINDS
+    kinds = list(MODEL_KINDS) if text.strip() in ('', 'all') else \
+        list(dict.fromkeys(k.strip() for k in text.split(',') if k.strip()))
+    bad = [k for k in kinds if k not in MODEL_KINDS]
+    if bad or not kinds:
+        raise ModelError(f'unknown model(s) {", ".join(bad) or "(none)"}: choose from '
+                         f'{", ".join(MODEL_KINDS)} or all', '--models')
+    return kinds
+
+
+def load_params(path=None, overrides=None) -> dict:
+    """Defaults, updated from a params file (a node params file works too) and overrides,
+    validated; ParameterError (one line, file and line) otherwise."""
+    from ..config import defaults, model_parameters_from_file, validate
+    p = defaults()
+    if path:
+        p.update(model_parameters_from_file(path))
+    if overrides:
+        p.update(overrides)
+    return validate(p)
+
+
+def run_topics(opts):
+    """The :class:`~tire_traction.analysis.runs.RunTopics` of the run options ``opts`` (an
+    object with ``wheel_topic``, ``ground_speed_topic``, ``force_topic``, ``joint``,
+    ``namespace``: replay's and calibrate's argparse namespace)."""
+    from .runs import RunTopics
+    return RunTopics.make(opts.wheel_topic, opts.ground_speed_topic, opts.force_topic,
+                          opts.joint, opts.namespace)
+
+
+def segmentation_config(opts):
+    """The :class:`~tire_traction.analysis.segmentation.SegmentationConfig` of the run
+    options ``opts`` (``windows``, ``trim`` = (seconds, fraction), ``force_threshold`` [N],
+    ``min_speed`` [m/s], ``rolling_radius`` [m]), validated (AnalysisError)."""
+    from .segmentation import SegmentationConfig
+    return SegmentationConfig(windows=opts.windows, trim_s=opts.trim[0],
+                              trim_fraction=opts.trim[1],
+                              force_threshold_n=opts.force_threshold,
+                              min_speed_m_s=opts.min_speed,
+                              rolling_radius_m=opts.rolling_radius).validate()
+
+
+def apply_tractor(opts, setup, given=()) -> None:
+    """The tractor level's run options: ``opts.joint`` becomes the rear joints and
+    ``opts.rolling_radius`` the rear rolling radius [m] of ``setup``, unless named in
+    ``given`` (``'--joint'``, ``'--rolling-radius'``: given on the command line)."""
+    if setup is None:
+        return
+    if '--joint' not in given and setup['joints']:
+        opts.joint = ','.join(setup['joints'])
+    if '--rolling-radius' not in given:
+        opts.rolling_radius = setup['rolling_radius_m']
 
 
 # ----------------------------------------------------------------------------- tractor level

@@ -6,7 +6,9 @@ import argparse
 import os
 import sys
 
-from ..analysis.runscore import jsonable, tractor_header, tractor_setup
+from ..analysis.runscore import (apply_tractor, jsonable, run_topics, segmentation_config,
+                                 tractor_header, tractor_setup)
+from ..analysis.runscore import load_params as load_model_params
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
            "run_topics", "check_outputs", "json_document", "jsonable", "error", "warn",
@@ -77,36 +79,6 @@ def add_run_arguments(ap, segmentation: bool = True) -> None:
                     help="tractor moving at or above this ground speed [m/s] (default 0.2)")
 
 
-def run_topics(args):
-    """The :class:`~tire_traction.analysis.runs.RunTopics` of the run options."""
-    from ..analysis.runs import RunTopics
-    return RunTopics.make(args.wheel_topic, args.ground_speed_topic, args.force_topic,
-                          args.joint, args.namespace)
-
-
-def segmentation_config(args):
-    """The :class:`~tire_traction.analysis.segmentation.SegmentationConfig` of the run
-    options, validated (AnalysisError naming the option)."""
-    from ..analysis.segmentation import SegmentationConfig
-    return SegmentationConfig(windows=args.windows, trim_s=args.trim[0],
-                              trim_fraction=args.trim[1],
-                              force_threshold_n=args.force_threshold,
-                              min_speed_m_s=args.min_speed,
-                              rolling_radius_m=args.rolling_radius).validate()
-
-
-def load_model_params(path=None, overrides=None) -> dict:
-    """Defaults, updated from a params file (a node params file works too) and overrides,
-    validated; ParameterError (one line, file and line) otherwise."""
-    from ..config import defaults, model_parameters_from_file, validate
-    p = defaults()
-    if path:
-        p.update(model_parameters_from_file(path))
-    if overrides:
-        p.update(overrides)
-    return validate(p)
-
-
 def check_outputs(options: dict, force: bool):
     """``options`` {option name: path or None}: an error message if a path exists (without
     ``force``) or two are the same, else None."""
@@ -153,12 +125,7 @@ def vehicle_setup(args, argv):
     and ``args.rolling_radius`` unless given on the command line.  ParameterError for bad
     vehicle parameters."""
     setup = tractor_setup(args.params)
-    if setup is None:
-        return None
-    if not given(argv, '--joint') and setup['joints']:
-        args.joint = ','.join(setup['joints'])
-    if not given(argv, '--rolling-radius'):
-        args.rolling_radius = setup['rolling_radius_m']
+    apply_tractor(args, setup, [o for o in ('--joint', '--rolling-radius') if given(argv, o)])
     return setup
 
 

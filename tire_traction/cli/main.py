@@ -25,6 +25,8 @@ SUBCOMMANDS = {
     "make-bag": ("tire_traction.cli.make_bag", "rebuild a bundled bag (deterministic)"),
     "calibrate": ("tire_traction.cli.calibrate", "fit soil parameters to a recorded run"),
     "params": ("tire_traction.cli.params", "list every parameter with its unit and range"),
+    "season": ("tire_traction.cli.season",
+               "score every bag of a season (local pool or Dask), cached, with a report"),
 }
 
 

@@ -6,7 +6,10 @@ is measured and what is synthesised).
   (:mod:`tire_traction.synth.plowing`);
 * ``mfwd``: ``bags/mfwd_tractor``, a SYNTHETIC MFWD tractor run with four wheel joints and
   wheel torques (:mod:`tire_traction.synth.mfwd`; its true parameters are
-  ``config/mfwd_tractor.yaml``).
+  ``config/mfwd_tractor.yaml``);
+* ``season``: a directory of small SYNTHETIC runs of two tractors on two fields over
+  ``--days`` days, for ``tire-traction season`` (:mod:`tire_traction.synth.season`,
+  docs/season.md).
 """
 
 import argparse
@@ -18,7 +21,9 @@ __all__ = ['main', 'KINDS']
 
 #: --kind -> (default seed, what it builds)
 KINDS = {'plowing': (650, "the paper's table 2 plowing test (bags/plowing_u650)"),
-         'mfwd': (4497, 'a synthetic MFWD tractor, four wheel joints (bags/mfwd_tractor)')}
+         'mfwd': (4497, 'a synthetic MFWD tractor, four wheel joints (bags/mfwd_tractor)'),
+         'season': (24, 'a synthetic season: a directory of small runs of two tractors on '
+                        'two fields (docs/season.md)')}
 
 
 def main(argv=None) -> int:
@@ -35,6 +40,8 @@ def main(argv=None) -> int:
     ap.add_argument('--rate', type=float, default=None,
                     help='plowing only: drawbar force rate [Hz] (default 50; wheel 50 Hz, '
                     'ground speed 20 Hz)')
+    ap.add_argument('--days', type=int, default=2,
+                    help='season only: days of runs (default 2: 8 bags)')
     ap.add_argument('--force', action='store_true', help='replace OUT if it exists')
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -44,6 +51,15 @@ def main(argv=None) -> int:
             return 2
         shutil.rmtree(out) if out.is_dir() else out.unlink()
     seed = KINDS[args.kind][0] if args.seed is None else args.seed
+    if args.kind == 'season':
+        if args.rate is not None or args.days < 1:
+            print('make-bag: --kind season takes --days >= 1 and no --rate', file=sys.stderr)
+            return 2
+        from ..synth.season import write_season
+        bags = write_season(out, days=args.days, seed=seed)
+        size = sum(f.stat().st_size for f in out.rglob('*') if f.is_file())
+        print(f'make-bag: wrote {out} ({len(bags)} bags, {size / 1e6:.2f} MB)')
+        return 0
     if args.kind == 'mfwd':
         if args.rate is not None:
             print('make-bag: --rate is for --kind plowing only', file=sys.stderr)

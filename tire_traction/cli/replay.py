@@ -30,6 +30,8 @@ import sys
 
 import numpy as np
 
+from tire_traction.analysis.runscore import parse_models
+
 from .common import (add_run_arguments, check_outputs, error, jsonable, load_model_params,
                      run_topics, segmentation_config, strip_ros_args, vehicle_header,
                      vehicle_setup, warn)
@@ -61,19 +63,6 @@ def _parser():
     ap.add_argument('--force', action='store_true', help='overwrite existing output files')
     ap.add_argument('--quiet', action='store_true', help='print no tables')
     return ap
-
-
-def parse_models(text):
-    """The model kinds of ``--models`` (``all``: every kind); ModelError for unknown ones."""
-    from tire_traction.errors import ModelError
-    from tire_traction.model import MODEL_KINDS
-    kinds = list(MODEL_KINDS) if text.strip() in ('', 'all') else \
-        list(dict.fromkeys(k.strip() for k in text.split(',') if k.strip()))
-    bad = [k for k in kinds if k not in MODEL_KINDS]
-    if bad or not kinds:
-        raise ModelError(f'unknown model(s) {", ".join(bad) or "(none)"}: choose from '
-                         f'{", ".join(MODEL_KINDS)} or all', '--models')
-    return kinds
 
 
 # ----------------------------------------------------------------------------- output

@@ -26,9 +26,11 @@ def recorder_qos():
                inf, inf, QosLiveliness.AUTOMATIC, inf, False)
 
 
-def write_run_bag(run, out_dir, joint_state, frames=("base_link", "radar", "dynamometric_frame")):
+def write_run_bag(run, out_dir, joint_state, frames=("base_link", "radar", "dynamometric_frame"),
+                  custom_data=None):
     """Write ``run`` (``run[signal]['t']``, ``['log']`` [ns], ``['value']``, ...) to the new
-    rosbag2 directory ``out_dir``.
+    rosbag2 directory ``out_dir``; ``custom_data`` {str: str}: metadata.yaml's
+    ``custom_data`` (as ``ros2 bag record --custom-data KEY=VALUE`` writes it).
 
     ``joint_state(JointState, header, d, i)`` builds the wheel message of sample ``i`` of
     ``d = run['wheel']``; ``frames``: the header frame ids of wheel, ground and force.
@@ -56,6 +58,8 @@ def write_run_bag(run, out_dir, joint_state, frames=("base_link", "radar", "dyna
     allk = allk[np.lexsort((allk[:, 2], allk[:, 1], allk[:, 0]))]
     writer = Writer(Path(out_dir), version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    for key, value in (custom_data or {}).items():
+        writer.set_custom_data(str(key), str(value))
     with writer:
         conns = {sig: writer.add_connection(TOPICS[sig], TYPES[sig], typestore=store,
                                             offered_qos_profiles=[recorder_qos()])

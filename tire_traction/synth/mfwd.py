@@ -85,10 +85,12 @@ RATES_HZ = {"force": 50.0, "wheel": 50.0, "ground": 20.0}
 _SIDE = (1.0015, 0.9985)     # left / right wheel speed factor (rolling-radius difference)
 
 
-def true_tractor():
-    """The synthetic run's tractor (:class:`~tire_traction.model.vehicle.TractorModel`)."""
+def true_tractor(soil=None):
+    """The synthetic run's tractor (:class:`~tire_traction.model.vehicle.TractorModel`);
+    ``soil``: paper-unit model parameters over :data:`TRUE_MODEL_PARAMETERS`."""
     p = defaults()
     p.update(TRUE_MODEL_PARAMETERS)
+    p.update(soil or {})
     return build_tractor(p, TRUE_VEHICLE_PARAMETERS)
 
 
@@ -104,12 +106,12 @@ def _self_propelled_slip(tm) -> float:
     return 0.5 * (lo + hi)
 
 
-def _profile(rng, tm):
+def _profile(rng, tm, slips=PASS_SLIPS):
     phases, t = [], 0.0
     s0 = _self_propelled_slip(tm)
     phases.append({"kind": "turn", "t0": t, "t1": t + 10.0, "v": 1.2})
     t += 10.0
-    for i, s in enumerate(PASS_SLIPS):
+    for i, s in enumerate(slips):
         p_kn = tm.evaluate_one(s)[0] / 1e3
         v = 2.0 - 0.04 * p_kn + rng.uniform(-0.03, 0.03)
         dur = 35.0 / v + 10.0 + rng.uniform(-2.0, 2.0)
@@ -121,8 +123,10 @@ def _profile(rng, tm):
     return phases, t, s0
 
 
-def build_run(seed: int = SEED):
-    """Synthesize the run in memory.
+def build_run(seed: int = SEED, soil=None, slips=PASS_SLIPS, rates=None):
+    """Synthesize the run in memory (``soil``: model parameters over
+    :data:`TRUE_MODEL_PARAMETERS`; ``slips``: the passes' rear-slip targets [-]; ``rates``:
+    {signal: Hz} over :data:`RATES_HZ`; the defaults build ``bags/mfwd_tractor``).
 
     Returns a dict with per-signal ``t`` (int64 stamps [ns]), ``log`` (log times [ns]) and
     values: ``force`` [N], ``ground`` [m/s], ``wheel`` velocity / position / effort arrays
@@ -130,11 +134,12 @@ def build_run(seed: int = SEED):
     at each wheel sample; ``phases``; ``self_propelled_slip``.
     """
     rng = np.random.default_rng(seed)
-    tm = true_tractor()
+    tm = true_tractor(soil)
+    rate = {**RATES_HZ, **(rates or {})}
     v_ = tm.vehicle
     lead1 = 1.0 + v_.front_lead
     r_f, r_r = v_.front.rolling_radius, v_.rear.rolling_radius
-    phases, t_end, s0 = _profile(np.random.default_rng([seed, 1]), tm)
+    phases, t_end, s0 = _profile(np.random.default_rng([seed, 1]), tm, slips)
 
     def grid(rate):
         return np.arange(int(t_end * rate)) / rate
@@ -157,12 +162,12 @@ def build_run(seed: int = SEED):
         return v, s, work
 
     # the rear slip on the wheel time base (50 Hz): target + soil variability while working
-    tw = grid(RATES_HZ["wheel"])
+    tw = grid(rate["wheel"])
     v_w, s_w, work_w = targets(tw)
-    s_r = np.clip(s_w + work_w * _ar1(rng, tw.size, 1 / RATES_HZ["wheel"], 1.5, 0.008),
+    s_r = np.clip(s_w + work_w * _ar1(rng, tw.size, 1 / rate["wheel"], 1.5, 0.008),
                   0.0, 0.6)
     s_f = 1.0 - (1.0 - s_r) / lead1
-    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / RATES_HZ["wheel"], 3.0, 0.01))
+    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / rate["wheel"], 3.0, 0.01))
     om_r = v_fine / (r_r * (1 - s_r))
     om_f = v_fine / (r_f * (1 - s_f))
     vel = np.empty((tw.size, 4))
@@ -183,14 +188,14 @@ def build_run(seed: int = SEED):
         0.5 * (vel[1:] + vel[:-1]) * np.diff(tw)[:, None], axis=0)))
 
     # ground speed (radar, 20 Hz)
-    tg = grid(RATES_HZ["ground"])
+    tg = grid(rate["ground"])
     vg = np.interp(tg, tw, v_fine) + rng.normal(0, 0.015, tg.size)
     # drawbar force (50 Hz): the predicted pull at the rear slip of that instant + noise,
     # 0 with the implement lifted
-    tf = grid(RATES_HZ["force"])
+    tf = grid(rate["force"])
     work_f = np.interp(tf, tw, work_w)
     p_true = np.interp(tf, tw, pull_w) * (work_f > 0)
-    f = p_true * (1 + _ar1(rng, tf.size, 1 / RATES_HZ["force"], 0.6, 0.04)) \
+    f = p_true * (1 + _ar1(rng, tf.size, 1 / rate["force"], 0.6, 0.04)) \
         + rng.normal(0, 40.0, tf.size)
 
     to_ns = lambda x: START_NS + np.round(x * 1e9).astype(np.int64)
@@ -205,11 +210,13 @@ def build_run(seed: int = SEED):
     }
 
 
-def write_bag(run, out_dir):
-    """Write a run from :func:`build_run` as a rosbag2 directory (MCAP, zstd chunks)."""
+def write_bag(run, out_dir, custom_data=None):
+    """Write a run from :func:`build_run` as a rosbag2 directory (MCAP, zstd chunks), with
+    metadata.yaml's ``custom_data`` {str: str}."""
     def wheel(JointState, header, d, i):
         return JointState(header=header, name=list(JOINTS),
                           position=np.ascontiguousarray(d["position"][i]),
                           velocity=np.ascontiguousarray(d["value"][i]),
                           effort=np.ascontiguousarray(d["effort"][i]))
-    return write_run_bag(run, out_dir, wheel, ("base_link", "radar", "drawbar_load_cell"))
+    return write_run_bag(run, out_dir, wheel, ("base_link", "radar", "drawbar_load_cell"),
+                         custom_data)

@@ -196,11 +196,13 @@ def _qos():
     return recorder_qos()
 
 
-def write_bag(run, out_dir):
-    """Write a run from :func:`build_run` as a rosbag2 directory (MCAP, zstd chunks)."""
+def write_bag(run, out_dir, custom_data=None):
+    """Write a run from :func:`build_run` as a rosbag2 directory (MCAP, zstd chunks), with
+    metadata.yaml's ``custom_data`` {str: str}."""
     empty = np.zeros(0, dtype=np.float64)
 
     def wheel(JointState, header, d, i):
         return JointState(header=header, name=[JOINT_NAME], position=np.array([d['position'][i]]),
                           velocity=np.array([d['value'][i]]), effort=empty)
-    return write_run_bag(run, out_dir, wheel, ('base_link', 'radar', 'dynamometric_frame'))
+    return write_run_bag(run, out_dir, wheel, ('base_link', 'radar', 'dynamometric_frame'),
+                         custom_data)

@@ -1,0 +1,335 @@
+"""``tire-traction season``: a synthetic season (two tractors on two fields, made by the
+package's own synthesiser at test time) scored on the local pool; every run's numbers equal
+those of ``replay --json`` and ``calibrate --out`` on the same bag; season.json validates
+against its schema; the summaries are recomputed here from the runs; a damaged bag fails
+alone; a second call computes nothing, a new or touched bag is computed alone; a killed
+worker fails its bag alone and an interrupted season resumes with nothing lost."""
+import csv
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+import yaml
+from rosbags.rosbag2 import Reader
+
+from tire_traction.cli import calibrate, make_bag, replay, season
+from tire_traction.resources import config_path
+from tire_traction.synth.season import FIELDS, TRACTORS
+
+ROOT = Path(__file__).resolve().parents[2]
+MFWD = str(config_path('mfwd_tractor.yaml'))
+SCHEMA = json.loads((ROOT / 'tire_traction/schemas/season.schema.json').read_text())
+ENV = {**os.environ, 'PYTHONPATH': str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', '')}
+#: per-call keys of a run (not numbers of the bag)
+VOLATILE = {'cached', 'elapsed_s', 'worker'}
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('season')
+    assert make_bag.main(['--kind', 'season', str(root / 'bags'), '--days', '1']) == 0
+    return root
+
+
+def _season(args):
+    return season.main([str(a) for a in args])
+
+
+def _doc(out):
+    return json.loads((Path(out) / 'season.json').read_text())
+
+
+@pytest.fixture(scope='module')
+def scored(bags):
+    out = bags / 'out'
+    assert _season([bags / 'bags', '--tractor-params', f'mfwd={MFWD}', '--out', out,
+                    '--jobs', '2']) == 0
+    return out, _doc(out)
+
+
+def test_the_season_is_found_in_path_order_with_its_labels(scored):
+    _, doc = scored
+    runs = doc['runs']
+    assert [r['bag'] for r in runs] == sorted(r['bag'] for r in runs)
+    assert len(runs) == len(FIELDS) * len(TRACTORS) == doc['bags'] == doc['scored']
+    assert {(r['field'], r['tractor']) for r in runs} == \
+        {(f, t) for f in FIELDS for t in TRACTORS}
+    for r in runs:
+        assert Path(r['bag']).parent.name == r['field']
+        assert Path(r['bag']).name.startswith(r['tractor'] + '_')
+        assert r['status'] == 'ok' and r['cached'] is False and r['error'] is None
+        assert r['level'] == ('tractor' if r['tractor'] == 'mfwd' else 'single_wheel')
+        assert r['params'] == (MFWD if r['tractor'] == 'mfwd' else None)
+    jsonschema.Draft202012Validator(SCHEMA).validate(doc)
+
+
+def test_every_run_equals_replay_and_calibrate_on_its_bag(scored, tmp_path, capsys):
+    _, doc = scored
+    for r in doc['runs']:
+        par = ['--params', r['params']] if r['params'] else []
+        j, y = tmp_path / 'r.json', tmp_path / 'c.yaml'
+        assert replay.main([r['bag'], '--json', str(j), '--quiet', '--force'] + par) == 0
+        assert json.loads(j.read_text()) == r['replay'], r['bag']
+        assert r['metrics'] == r['replay']['metrics']
+        capsys.readouterr()
+        if y.exists():
+            y.unlink()
+        assert calibrate.main([r['bag'], '--out', str(y)] + par) == 0
+        text = capsys.readouterr().out
+        cal = r['calibration']
+        assert cal is not None and cal['model'] == 'elliptic'
+        params = yaml.safe_load(y.read_text())['/**']['ros__parameters']
+        comments = {ln.split(':')[0].strip(): ln for ln in y.read_text().splitlines()
+                    if '# fitted' in ln}
+        for name, fp in cal['parameters'].items():
+            group, key = name.split('.', 1)
+            assert params[group][key] == fp['value'], name          # exact (repr in YAML)
+            lo, hi = fp['ci95']
+            assert f'95 % CI [{lo:.4g}, {hi:.4g}]' in comments[key]
+        assert f"chi² = {cal['chi2']:.3f}, dof = {cal['dof']}" in text
+        rmsd = [cal[k]['rmsd'] / 1e3 for k in ('before', 'after', 'cross_validated')]
+        assert f"{'RMSD kN':12}" + ''.join(f'{v:>16.3f}' for v in rmsd) in text
+
+
+def test_the_run_summaries_are_those_of_its_points(scored):
+    _, doc = scored
+    for r in doc['runs']:
+        pts = r['replay']['points']
+        assert r['usable_passes'] == len(pts) and r['passes'] == len(r['replay']['passes'])
+        assert r['mean_slip'] == pytest.approx(np.mean([p['slip'] for p in pts]), rel=1e-12)
+        assert r['mean_net_traction_n'] == pytest.approx(
+            np.mean([p['measured_net_traction_n'] for p in pts]), rel=1e-12)
+        eff = (r['replay'].get('efficiency') or {}).get('points')
+        if r['tractor'] == 'mfwd':      # wheel torques in the MFWD bags: a measured TE
+            assert 0.3 < r['mean_efficiency'] < 0.9
+            assert r['mean_efficiency'] == pytest.approx(
+                np.mean([e['measured_efficiency'] for e in eff]), rel=1e-12)
+        else:
+            assert r['mean_efficiency'] is None
+        rd = Reader(r['bag'])           # rosbags' own reading of the bag's time span
+        with rd:
+            span = (rd.end_time - rd.start_time) / 1e9
+        assert abs(r['duration_s'] - span) <= 1e-9 + 1e-9 * span
+        assert r['map'] is None and r['map_skipped']
+        assert r['curves']['slip'][0] == 0.0 and len(r['curves']['slip']) == 141
+
+
+def test_field_and_tractor_summaries(scored):
+    _, doc = scored
+    for name, f in doc['fields'].items():
+        runs = [r for r in doc['runs'] if r['field'] == name]
+        assert f['runs'] == len(runs) and f['tractors'] == sorted(TRACTORS)
+        n = sum(r['usable_passes'] for r in runs)
+        assert f['mean_slip'] == pytest.approx(
+            sum(r['mean_slip'] * r['usable_passes'] for r in runs) / n)
+        for pname, ent in f['soil'].items():
+            ests = [(r['calibration']['parameters'][pname]['value'],
+                     r['calibration']['parameters'][pname]['stderr']) for r in runs]
+            w = [1 / s ** 2 for _, s in ests]
+            value = sum(wi * v for wi, (v, _) in zip(w, ests)) / sum(w)
+            se = 1 / math.sqrt(sum(w))
+            assert ent['combined']['value'] == pytest.approx(value, rel=1e-12)
+            assert ent['combined']['ci95'] == pytest.approx([value - 1.96 * se,
+                                                             value + 1.96 * se], rel=1e-4)
+        # each run's interval holds the field's synthetic soil (this seed), the combined
+        # interval is narrower than any run's
+        for pname, truth in FIELDS[name].items():
+            ent = f['soil'][pname]
+            assert [e['bag'] for e in ent['estimates']] == [r['bag'] for r in runs]
+            for e in ent['estimates']:
+                assert e['ci95'][0] < truth < e['ci95'][1], (name, pname, e)
+            width = ent['combined']['ci95'][1] - ent['combined']['ci95'][0]
+            assert width < min(e['ci95'][1] - e['ci95'][0] for e in ent['estimates'])
+    assert doc['tractors']['mfwd']['levels'] == ['tractor']
+    assert doc['tractors']['u650']['levels'] == ['single_wheel']
+    rm = [r['metrics']['elliptic']['rmsd'] for r in doc['runs'] if r['tractor'] == 'u650']
+    assert doc['tractors']['u650']['metrics']['elliptic']['mean_rmsd_n'] == \
+        pytest.approx(sum(rm) / len(rm))
+
+
+def test_season_csv_has_one_row_per_run(scored):
+    out, doc = scored
+    rows = list(csv.DictReader((out / 'season.csv').open()))
+    assert [r['bag'] for r in rows] == [r['bag'] for r in doc['runs']]
+    for row, r in zip(rows, doc['runs']):
+        assert float(row['mean_net_traction_n']) == r['mean_net_traction_n']
+        assert float(row['soil.cohesion_kpa']) == \
+            r['calibration']['parameters']['soil.cohesion_kpa']['value']
+        assert row['status'] == 'ok' and row['error'] == ''
+
+
+def test_rerun_is_cached_a_damaged_bag_fails_alone_new_bags_computed(scored, bags, capsys):
+    out, first = scored
+    extra = bags / 'extra'
+    extra.mkdir(exist_ok=True)
+    (extra / 'garbage.mcap').write_bytes(b'\x89MCAP0\r\n' + os.urandom(4000))
+    shutil.copytree(first['runs'][0]['bag'], extra / 'copy')        # a new bag
+    args = ['--tractor-params', f'mfwd={MFWD}', '--out', out, '--jobs', '1']
+    capsys.readouterr()
+    assert _season([bags / 'bags', extra] + args) == 1
+    err = capsys.readouterr().err
+    doc = _doc(out)
+    runs = {r['bag']: r for r in doc['runs']}
+    bad = runs[str(extra / 'garbage.mcap')]
+    assert bad['status'] == 'failed' and 'garbage.mcap' in bad['error']
+    assert f"failed: {bad['error']}" in err
+    copy = runs[str(extra / 'copy')]
+    assert copy['status'] == 'ok' and copy['cached'] is False
+    old = [runs[r['bag']] for r in first['runs']]
+    assert all(r['cached'] for r in old)                  # nothing of the first call redone
+    for a, b in zip(first['runs'], old):
+        assert {k: v for k, v in a.items() if k not in VOLATILE} == \
+            {k: v for k, v in b.items() if k not in VOLATILE}
+    # the copy's numbers are the original's (same messages): only its path differs
+    assert copy['replay']['points'] == first['runs'][0]['replay']['points']
+    jsonschema.Draft202012Validator(SCHEMA).validate(doc)
+
+    # a third call: everything cached, the damaged bag's failure too (its files unchanged)
+    assert _season([bags / 'bags', extra] + args) == 1
+    assert all(r['cached'] for r in _doc(out)['runs'])
+    # a bag whose file changes (mtime) is computed again, alone
+    f = next(Path(first['runs'][1]['bag']).glob('*.mcap'))
+    st = f.stat()
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    assert _season([bags / 'bags', extra] + args) == 1
+    assert [r['bag'] for r in _doc(out)['runs'] if not r['cached']] == [first['runs'][1]['bag']]
+
+
+def test_usage_errors_exit_2(bags, tmp_path, capsys):
+    cases = [
+        ([tmp_path / 'nope'], 'no such file'),
+        ([tmp_path], 'no bag'),
+        ([bags / 'bags', '--jobs', '0'], '--jobs'),
+        ([bags / 'bags', '--out', Path(MFWD)], 'not a directory'),
+        ([bags / 'bags', '--out', ROOT / 'docs'], 'not a season directory'),
+        ([bags / 'bags', '--params', tmp_path / 'missing.yaml'], '--params'),
+        ([bags / 'bags', '--tractor-params', 'mfwd'], 'NAME=FILE'),
+        ([bags / 'bags', '--models', 'bogus'], 'bogus'),
+        ([bags / 'bags', '--calibrate', 'bogus'], '--calibrate'),
+        ([bags / 'bags', '--scheduler', '127.0.0.1:1'], 'tcp://'),
+        ([bags / 'bags', '--out', tmp_path / 'o', '--scheduler', 'tcp://127.0.0.1:1',
+          '--scheduler-timeout', '0.5'], 'cannot connect'),
+    ]
+    for args, words in cases:
+        capsys.readouterr()
+        assert _season(args) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and 'tire-traction season: error:' in err[0] and words in err[0], \
+            (args, err)
+
+
+# ----------------------------------------------------------------------------- kill / resume
+def _children(pid):
+    out = []
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _holder(pid, path):
+    """The child process of ``pid`` that has ``path`` open."""
+    for c in _children(pid):
+        try:
+            for fd in Path(f'/proc/{c}/fd').iterdir():
+                if os.readlink(fd) == str(path):
+                    return c
+        except OSError:
+            pass
+    return None
+
+
+def _until(cond, timeout_s, what):
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f'timed out ({timeout_s} s) waiting for {what}')
+
+
+def _open_writer(fifo):
+    def attempt():
+        try:
+            return os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError:          # ENXIO: no reader yet
+            return None
+    return _until(attempt, 60, 'a worker to open the stuck bag')
+
+
+def test_killed_worker_fails_its_bag_alone_and_interrupted_season_resumes(bags, tmp_path):
+    """A bag a worker cannot finish (a FIFO nobody writes: the read blocks) is sorted first;
+    Ctrl-C (SIGINT) once some bags are cached -> exit 130, finished results kept; the same
+    command again, kill -9 of the stuck worker -> that bag fails with the reason, the others
+    are scored or come from the cache; then without it, everything from the cache."""
+    stuck = bags / 'a_stuck'           # sorted before the season's bags
+    stuck.mkdir()
+    fifo = stuck / 'stuck.db3'
+    os.mkfifo(fifo)
+    out = tmp_path / 'out'
+    cmd = [sys.executable, '-m', 'tire_traction.cli', 'season', str(fifo), str(bags / 'bags'),
+           '--tractor-params', f'mfwd={MFWD}', '--out', str(out), '--jobs', '2']
+
+    # 1. interrupted: Ctrl-C once some results are cached
+    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        fd = _open_writer(fifo)
+        _until(lambda: len(list((out / 'cache').glob('*.json'))) >= 2, 120, 'cached results')
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(10)
+        os.close(fd)
+    assert p.returncode == 130, err
+    assert 'interrupted' in err and 'resumes' in err
+    cached_before = {json.loads(f.read_text())['replay']['bag']['path']
+                     for f in (out / 'cache').glob('*.json')}
+    assert len(cached_before) >= 2 and not _children(p.pid)
+
+    # 2. the same command: the worker on the stuck bag is killed with SIGKILL
+    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        fd = _open_writer(fifo)
+        victim = _until(lambda: _holder(p.pid, fifo), 30, 'the worker holding the FIFO')
+        os.kill(victim, signal.SIGKILL)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(10)
+        os.close(fd)
+    assert p.returncode == 1, err
+    doc = _doc(out)
+    runs = {r['bag']: r for r in doc['runs']}
+    dead = runs[str(fifo)]
+    assert dead['status'] == 'failed'
+    assert 'worker process died (SIGKILL) while scoring it' in dead['error']
+    assert f"failed: {dead['error']}" in err
+    others = [r for b, r in runs.items() if b != str(fifo)]
+    assert len(others) == 4 and all(r['status'] == 'ok' for r in others)
+    assert {r['bag'] for r in others if r['cached']} == cached_before
+
+    # 3. without the stuck bag: every result from the cache, nothing lost or redone
+    p = subprocess.run(cmd[:4] + cmd[5:], env=ENV, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    doc = _doc(out)
+    assert len(doc['runs']) == 4 and all(r['cached'] for r in doc['runs'])
+    assert '4 scored (4 from the cache)' in p.stdout
