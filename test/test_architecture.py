@@ -30,7 +30,7 @@ ALLOWED = {
     'synth': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'estimator': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'playback': {'errors', 'bagio', 'signals'},
-    'season': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'field'},
+    'season': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'field', 'schemas'},
     'cli': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'synth', 'estimator',
             'playback', 'resources', 'schemas', 'season'},
 }

@@ -18,16 +18,15 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
-import yaml
 from rosbags.rosbag2 import Reader
 
+from tire_traction import schemas
 from tire_traction.cli import calibrate, make_bag, replay, season
 from tire_traction.resources import config_path
 from tire_traction.synth.season import FIELDS, TRACTORS
 
 ROOT = Path(__file__).resolve().parents[2]
 MFWD = str(config_path('mfwd_tractor.yaml'))
-SCHEMA = json.loads((ROOT / 'tire_traction/schemas/season.schema.json').read_text())
 ENV = {**os.environ, 'PYTHONPATH': str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', '')}
 #: per-call keys of a run (not numbers of the bag)
 VOLATILE = {'cached', 'elapsed_s', 'worker'}
@@ -69,35 +68,24 @@ def test_the_season_is_found_in_path_order_with_its_labels(scored):
         assert r['status'] == 'ok' and r['cached'] is False and r['error'] is None
         assert r['level'] == ('tractor' if r['tractor'] == 'mfwd' else 'single_wheel')
         assert r['params'] == (MFWD if r['tractor'] == 'mfwd' else None)
-    jsonschema.Draft202012Validator(SCHEMA).validate(doc)
+    jsonschema.Draft202012Validator(schemas.load('season')).validate(doc)
 
 
 def test_every_run_equals_replay_and_calibrate_on_its_bag(scored, tmp_path, capsys):
     _, doc = scored
     for r in doc['runs']:
         par = ['--params', r['params']] if r['params'] else []
-        j, y = tmp_path / 'r.json', tmp_path / 'c.yaml'
+        j = tmp_path / 'r.json'
         assert replay.main([r['bag'], '--json', str(j), '--quiet', '--force'] + par) == 0
         assert json.loads(j.read_text()) == r['replay'], r['bag']
         assert r['metrics'] == r['replay']['metrics']
-        capsys.readouterr()
-        if y.exists():
-            y.unlink()
-        assert calibrate.main([r['bag'], '--out', str(y)] + par) == 0
-        text = capsys.readouterr().out
-        cal = r['calibration']
-        assert cal is not None and cal['model'] == 'elliptic'
-        params = yaml.safe_load(y.read_text())['/**']['ros__parameters']
-        comments = {ln.split(':')[0].strip(): ln for ln in y.read_text().splitlines()
-                    if '# fitted' in ln}
-        for name, fp in cal['parameters'].items():
-            group, key = name.split('.', 1)
-            assert params[group][key] == fp['value'], name          # exact (repr in YAML)
-            lo, hi = fp['ci95']
-            assert f'95 % CI [{lo:.4g}, {hi:.4g}]' in comments[key]
-        assert f"chi² = {cal['chi2']:.3f}, dof = {cal['dof']}" in text
-        rmsd = [cal[k]['rmsd'] / 1e3 for k in ('before', 'after', 'cross_validated')]
-        assert f"{'RMSD kN':12}" + ''.join(f'{v:>16.3f}' for v in rmsd) in text
+        assert calibrate.main([r['bag'], '--json', str(j), '--force'] + par) == 0
+        cal = json.loads(j.read_text())
+        assert cal['model'] == 'elliptic' and cal['level'] == r['level']
+        assert cal == r['calibration'], r['bag']
+        schemas.validate(r['replay'], 'replay')
+        schemas.validate(r['calibration'], 'calibrate')
+    capsys.readouterr()
 
 
 def test_the_run_summaries_are_those_of_its_points(scored):
@@ -106,6 +94,7 @@ def test_the_run_summaries_are_those_of_its_points(scored):
         pts = r['replay']['points']
         assert r['usable_passes'] == len(pts) and r['passes'] == len(r['replay']['passes'])
         assert r['mean_slip'] == pytest.approx(np.mean([p['slip'] for p in pts]), rel=1e-12)
+        assert doc['schema_version'] == schemas.version('season') == 1
         assert r['mean_net_traction_n'] == pytest.approx(
             np.mean([p['measured_net_traction_n'] for p in pts]), rel=1e-12)
         eff = (r['replay'].get('efficiency') or {}).get('points')
@@ -151,7 +140,7 @@ def test_field_and_tractor_summaries(scored):
             assert width < min(e['ci95'][1] - e['ci95'][0] for e in ent['estimates'])
     assert doc['tractors']['mfwd']['levels'] == ['tractor']
     assert doc['tractors']['u650']['levels'] == ['single_wheel']
-    rm = [r['metrics']['elliptic']['rmsd'] for r in doc['runs'] if r['tractor'] == 'u650']
+    rm = [r['metrics']['elliptic']['rmsd_n'] for r in doc['runs'] if r['tractor'] == 'u650']
     assert doc['tractors']['u650']['metrics']['elliptic']['mean_rmsd_n'] == \
         pytest.approx(sum(rm) / len(rm))
 
@@ -191,7 +180,7 @@ def test_rerun_is_cached_a_damaged_bag_fails_alone_new_bags_computed(scored, bag
             {k: v for k, v in b.items() if k not in VOLATILE}
     # the copy's numbers are the original's (same messages): only its path differs
     assert copy['replay']['points'] == first['runs'][0]['replay']['points']
-    jsonschema.Draft202012Validator(SCHEMA).validate(doc)
+    jsonschema.Draft202012Validator(schemas.load('season')).validate(doc)
 
     # a third call: everything cached, the damaged bag's failure too (its files unchanged)
     assert _season([bags / 'bags', extra] + args) == 1

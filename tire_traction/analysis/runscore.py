@@ -18,7 +18,7 @@ from ..errors import AnalysisError
 
 __all__ = ["jsonable", "parse_models", "load_params", "segmentation_config", "run_topics",
            "apply_tractor", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
-           "ReplayRun", "replay_run", "replay_document", "calibrate_run"]
+           "ReplayRun", "replay_run", "replay_document", "calibrate_run", "calibrate_document"]
 
 
 def jsonable(x):
@@ -231,3 +231,37 @@ def calibrate_run(points, params: Mapping[str, Any], model: str = 'elliptic',
                  if setup is not None else None)
     return calibrate(points, params, model, names, cross_validate=cross_validate,
                      predictor=predictor)
+
+
+def calibrate_document(res, seg, info, params_path=None, setup=None, out=None) -> dict:
+    """The ``tire-traction calibrate --json`` document (schema ``calibrate``, docs/json.md;
+    ``schema_version`` first; not yet :func:`jsonable`) of the fit ``res`` on the segmented
+    run ``seg`` read with ``info``; ``out``: the params YAML written beside it (or None)."""
+    from ..schemas import stamp
+
+    def loo(i):
+        return None if res.predicted_cv is None else res.predicted_cv[i]
+    return stamp("calibrate", {
+        "model": res.model, "fit": list(res.fit_names),
+        "parameters": {n: {"unit": fp.unit, "initial": fp.initial, "value": fp.value,
+                           "stderr": fp.stderr, "ci95": [fp.ci_low, fp.ci_high],
+                           "bounds": [fp.lower_bound, fp.upper_bound],
+                           "at_bound": fp.at_bound, "determined": fp.determined}
+                       for n, fp in res.parameters.items()},
+        "correlation": (None if res.correlation is None else
+                        {a: {b: res.correlation[i, j] for j, b in enumerate(res.fit_names)}
+                         for i, a in enumerate(res.fit_names)}),
+        "goodness_of_fit": {"before": res.before, "fitted": res.after,
+                            "leave_one_out": res.cross_validated},
+        "chi2": res.chi2, "dof": res.dof, "s2": res.s2, "t_quantile": res.t_quantile,
+        "ill_posed": res.ill_posed, "success": res.success, "message": res.message,
+        "evaluations": res.nfev,
+        "points": [{"pass": p.index + 1, "slip": res.slip[i],
+                    "measured_net_traction_n": res.data[i], "standard_error_n": res.se[i],
+                    "n": int(res.n[i]), "predicted_before_n": res.predicted_before[i],
+                    "predicted_fitted_n": res.predicted_after[i],
+                    "predicted_leave_one_out_n": loo(i)}
+                   for i, p in enumerate(seg.points)],
+        "level": "tractor" if setup is not None else "single_wheel",
+        "params": params_path, "out": out, "warnings": list(res.warnings),
+        "bag": info.as_dict()})

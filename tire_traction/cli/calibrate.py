@@ -12,11 +12,11 @@ import sys
 
 from ..analysis.calibration import (CalibrationError, format_result, parameter_bounds,
                                     read_points, write_params_yaml)
-from ..analysis.runscore import calibrate_run
+from ..analysis.runscore import calibrate_document, calibrate_run
 from ..bagio import BagError
 from ..errors import AnalysisError, ModelError, ParameterError
 from ..model import MODEL_KINDS
-from .common import (add_run_arguments, check_outputs, error, json_document, load_model_params,
+from .common import (add_run_arguments, check_outputs, error, jsonable, load_model_params,
                      run_topics, segmentation_config, strip_ros_args, vehicle_header,
                      vehicle_setup, warn)
 
@@ -135,42 +135,12 @@ def main(argv=None) -> int:
                 fh.write("\n".join(vehicle_yaml_lines(setup["vehicle"])) + "\n")
         print(f"wrote {args.out}")
     if args.json:
-        doc = _document(res, seg, info, args, setup)
+        doc = jsonable(calibrate_document(res, seg, info, args.params, setup, args.out))
         with open(args.json, "w") as fh:
             json.dump(doc, fh, indent=2)
             fh.write("\n")
         print(f"wrote {args.json}")
     return 0
-
-
-def _document(res, seg, info, args, setup) -> dict:
-    """The ``calibrate --json`` document (schema ``calibrate``, docs/json.md)."""
-    def loo(i):
-        return None if res.predicted_cv is None else res.predicted_cv[i]
-    return json_document("calibrate", {
-        "model": res.model, "fit": list(res.fit_names),
-        "parameters": {n: {"unit": fp.unit, "initial": fp.initial, "value": fp.value,
-                           "stderr": fp.stderr, "ci95": [fp.ci_low, fp.ci_high],
-                           "bounds": [fp.lower_bound, fp.upper_bound],
-                           "at_bound": fp.at_bound, "determined": fp.determined}
-                       for n, fp in res.parameters.items()},
-        "correlation": (None if res.correlation is None else
-                        {a: {b: res.correlation[i, j] for j, b in enumerate(res.fit_names)}
-                         for i, a in enumerate(res.fit_names)}),
-        "goodness_of_fit": {"before": res.before, "fitted": res.after,
-                            "leave_one_out": res.cross_validated},
-        "chi2": res.chi2, "dof": res.dof, "s2": res.s2, "t_quantile": res.t_quantile,
-        "ill_posed": res.ill_posed, "success": res.success, "message": res.message,
-        "evaluations": res.nfev,
-        "points": [{"pass": p.index + 1, "slip": res.slip[i],
-                    "measured_net_traction_n": res.data[i], "standard_error_n": res.se[i],
-                    "n": int(res.n[i]), "predicted_before_n": res.predicted_before[i],
-                    "predicted_fitted_n": res.predicted_after[i],
-                    "predicted_leave_one_out_n": loo(i)}
-                   for i, p in enumerate(seg.points)],
-        "level": "tractor" if setup is not None else "single_wheel",
-        "params": args.params, "out": args.out, "warnings": list(res.warnings),
-        "bag": info.as_dict()})
 
 
 if __name__ == "__main__":

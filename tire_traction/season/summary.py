@@ -17,9 +17,8 @@ import io
 import math
 from typing import Dict, List, Optional, Sequence
 
-__all__ = ["SCHEMA_VERSION", "season_document", "write_csv", "csv_text", "metric"]
+__all__ = ["season_document", "write_csv", "csv_text", "metric"]
 
-SCHEMA_VERSION = 1
 _Z95 = 1.959963984540054
 
 
@@ -130,11 +129,11 @@ def season_document(runs: Sequence[dict], meta: dict) -> dict:
         levels = sorted({r["level"] for r in rs if r.get("level")})
         tractors[name] = {**_common(rs), "fields": sorted({r.get("field") or "" for r in rs}),
                           "levels": levels, "metrics": _tractor_metrics(rs)}
+    from ..schemas import stamp
     ok = sum(r["status"] == "ok" for r in runs)
-    return {"schema_version": SCHEMA_VERSION, **meta,
-            "bags": len(runs), "scored": ok, "failed": len(runs) - ok,
-            "cached": sum(bool(r.get("cached")) for r in runs),
-            "runs": runs, "fields": fields, "tractors": tractors}
+    return stamp("season", {**meta, "bags": len(runs), "scored": ok, "failed": len(runs) - ok,
+                            "cached": sum(bool(r.get("cached")) for r in runs),
+                            "runs": runs, "fields": fields, "tractors": tractors})
 
 
 #: season.csv columns before the per-model and per-parameter ones

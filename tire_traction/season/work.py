@@ -25,15 +25,15 @@ from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from ..analysis.runscore import (apply_tractor, calibrate_run, jsonable, load_params,
-                                 replay_document, replay_run, run_models, run_topics,
-                                 run_topics_for, segmentation_config, tractor_header,
-                                 tractor_setup)
+from ..analysis.runscore import (apply_tractor, calibrate_document, calibrate_run, jsonable,
+                                 load_params, replay_document, replay_run, run_models,
+                                 run_topics, run_topics_for, segmentation_config,
+                                 tractor_header, tractor_setup)
 from ..bagio import BagError
 from ..errors import TireTractionError
 
 __all__ = ["RUN_OPTION_DEFAULTS", "CURVE_SLIP", "MIN_CALIBRATION_PASSES", "BagTask",
-           "score_bag", "calibration_document", "solved_models", "failure_result",
+           "score_bag", "solved_models", "failure_result",
            "file_digest"]
 
 #: replay's and calibrate's run options and their defaults (cli.common.add_run_arguments)
@@ -88,21 +88,6 @@ def _finite_mean(values) -> Optional[float]:
     return float(np.mean(v)) if v else None
 
 
-def calibration_document(res) -> dict:
-    """A :class:`~tire_traction.analysis.calibration.CalibrationResult` as JSON (the numbers
-    ``tire-traction calibrate`` prints and writes; forces [N], parameters in their paper
-    unit)."""
-    return jsonable({
-        "model": res.model, "fit": list(res.fit_names),
-        "parameters": {n: {"value": fp.value, "initial": fp.initial, "stderr": fp.stderr,
-                           "ci95": [fp.ci_low, fp.ci_high], "unit": fp.unit,
-                           "determined": bool(fp.determined), "at_bound": bool(fp.at_bound)}
-                       for n, fp in res.parameters.items()},
-        "chi2": res.chi2, "dof": res.dof, "s2": res.s2, "ill_posed": bool(res.ill_posed),
-        "before": res.before, "after": res.after, "cross_validated": res.cross_validated,
-        "passes": int(res.slip.size), "warnings": list(res.warnings)})
-
-
 def _map_step(task, params):
     """(geojson or None, reason it was skipped or None)."""
     if not task.field_map:
@@ -147,7 +132,8 @@ def _score(task: BagTask) -> dict:
             try:
                 res = calibrate_run(segmentation_points(run.seg), params, task.calibrate,
                                     setup=setup)
-                calibration = calibration_document(res)
+                calibration = jsonable(calibrate_document(res, run.seg, run.info, task.params,
+                                                          setup))
                 warnings += [f"calibration: {w}" for w in res.warnings]
             except TireTractionError as exc:
                 cal_skipped = f"calibration failed: {exc}"
