@@ -37,9 +37,9 @@ IMPORT_TO_KEY = {
 #: imported by an optional part only (tire_traction.schemas.validate): a test_depend and a
 #: setup.py extra, not an exec_depend, imported inside functions
 OPTIONAL_IMPORTS = {'jsonschema': 'python3-jsonschema'}
-
-#: optional imports (a setup.py extra, imported only by the feature that needs them) -> extra
-OPTIONAL_IMPORTS = {'distributed': 'season'}     # tire-traction season --scheduler
+#: imported by an optional part only, from pip (no rosdep key checked): the setup.py extra
+#: that installs it (requirements.txt pins it for make test)
+PIP_EXTRAS = {'distributed': 'season'}     # tire-traction season --scheduler (docs/season.md)
 
 
 def _deps():
@@ -71,10 +71,11 @@ def test_every_third_party_import_is_a_dependency():
         assert key in deps['test_depend'], f'{mod}: add <test_depend>{key}'
         assert f"'{mod}'" in (REPO / 'setup.py').read_text(), f'{mod}: a setup.py extra'
         found.discard(mod)
+    for mod, extra in PIP_EXTRAS.items():
+        assert f"'{extra}': ['dask==" in (REPO / 'setup.py').read_text(), mod
+        assert f'{mod}==' in (REPO / 'requirements.txt').read_text(), mod
+        found.discard(mod)
     for mod in sorted(found):
-        if mod in OPTIONAL_IMPORTS:
-            assert f"'{OPTIONAL_IMPORTS[mod]}': [" in (REPO / 'setup.py').read_text(), mod
-            continue
         if mod in ROS_PACKAGES:
             assert mod in have, f'{mod} imported but not an exec_depend'
             continue
