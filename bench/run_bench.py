@@ -252,7 +252,7 @@ class Rig:
 
     def __init__(self, kind: str, executor_kind: str = 'events', reliability: str = 'reliable',
                  depth: int = 1000, log_dir=None, log_enabled=True, estimator_overrides=None,
-                 record_publish=False):
+                 record_publish=False, log_encoder='fast'):
         import rclpy
         from rclpy.context import Context
         from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy
@@ -290,7 +290,7 @@ class Rig:
             cls = TractionEstimator if not record_publish else _timed_estimator(
                 OUTPUTS['predicted_net_traction'].topic, self.pub_times)
             self.node = self._add(cls(
-                context=self.ctx,
+                context=self.ctx, log_encoder=log_encoder,
                 parameter_overrides=[Parameter(k, value=v) for k, v in ov.items()]))
             # the prediction's publisher, through rclpy's public Node API
             pnt_topic = self.node.resolve_topic_name(OUTPUTS['predicted_net_traction'].topic)
@@ -553,16 +553,10 @@ def _thread_ticks() -> dict:
 def cpu_trial(kind, rate_hz, seconds, cfg, log_enabled=True, encoder='fast'):
     """CPU time per input triple, by thread, at a rate the rig sustains (all in one process:
     the source thread, the executor thread (node under test + sink), the node's MCAP writer
-    thread, the rmw/DDS threads).  ``encoder``: the node's BagWriter file layer (set through
-    ``BagWriter.default_encoder`` while the node is built)."""
-    from tire_traction.bagio.writer import BagWriter
-    old = BagWriter.default_encoder
-    BagWriter.default_encoder = encoder
-    try:
-        rig = Rig(kind, cfg.executor, cfg.reliability, cfg.depth, log_dir=cfg.tmp / 'cpu_logs',
-                  log_enabled=log_enabled)
-    finally:
-        BagWriter.default_encoder = old
+    thread, the rmw/DDS threads).  ``encoder``: the node's BagWriter file layer (the node's
+    ``log_encoder`` constructor argument)."""
+    rig = Rig(kind, cfg.executor, cfg.reliability, cfg.depth, log_dir=cfg.tmp / 'cpu_logs',
+              log_enabled=log_enabled, log_encoder=encoder)
     try:
         if not rig.wait_connected():
             raise RuntimeError('no discovery')

@@ -395,9 +395,6 @@ def test_apply_uses_the_identified_values_once_determined():
     assert est.applied
     for n in NAMES:
         assert p[n] == est.parameters[n].value != ident.prior[n]
-    m = ident.model_for_prediction()
-    assert m.net_traction(0.2) == pytest.approx(build_model(validate(p)).net_traction(0.2),
-                                                rel=1e-12)
     # the advice's model is the optimum's: TE there is the optimum's TE
     assert ident.model_for_advice().predict_one(est.optimum.slip)[1] == pytest.approx(
         est.optimum.efficiency, rel=1e-9)

@@ -67,6 +67,15 @@ def test_roundtrip_all_readers(tmp_path, encoder):
     assert data == msgs
 
 
+def test_encoder_is_a_constructor_argument_fast_by_default(tmp_path):
+    """The file layer is chosen per writer (no class-level switch): 'fast' unless asked."""
+    assert BagWriter(path=str(tmp_path / 'a')).encoder == 'fast'
+    assert BagWriter(path=str(tmp_path / 'b'), encoder='mcap').encoder == 'mcap'
+    assert not hasattr(BagWriter, 'default_encoder')
+    with pytest.raises(ValueError, match="encoder 'other'"):
+        BagWriter(path=str(tmp_path / 'c'), encoder='other')
+
+
 def test_never_overwrites(tmp_path):
     paths = {new_run_dir(str(tmp_path)) for _ in range(3)}
     assert len(paths) == 3

@@ -11,7 +11,7 @@ import math
 import pytest
 
 from tire_traction.config import FIG4_SCREEN, U650_SANDY_LOAM, build_models, defaults, preset
-from tire_traction.model.paper import TABLE4
+from tire_traction.model.paper import FIG4, TABLE4
 
 
 @pytest.fixture(scope="module")
@@ -89,12 +89,15 @@ def test_fig4_screen_configuration():
     49.98; a second check of the k-in-kPa/cm^n reading, within 2.5 % / 0.4 deg)."""
     m = build_models(preset("fig4_screen"), kinds=("elliptic",))["elliptic"]
     c = m.contact
-    assert c.contact_length == pytest.approx(0.5819961, rel=0.02)
-    assert c.contact_width == pytest.approx(0.3283252, rel=0.002)
-    assert c.arc_radius == pytest.approx(1.70003, rel=0.025)
-    assert math.degrees(c.beta) == pytest.approx(9.860985, abs=0.4)
-    assert c.area == pytest.approx(0.1739624, rel=0.02)
-    assert c.tau_max / 1e3 == pytest.approx(49.63505, rel=0.01)
+    assert c.contact_length == pytest.approx(FIG4["contact_length_m"], rel=0.02)
+    assert c.contact_width == pytest.approx(FIG4["contact_width_m"], rel=0.002)
+    assert c.arc_radius == pytest.approx(FIG4["arc_radius_m"], rel=0.025)
+    assert math.degrees(c.beta) == pytest.approx(FIG4["centre_angle_deg"], abs=0.4)
+    assert c.area == pytest.approx(FIG4["contact_area_m2"], rel=0.02)
+    assert c.tau_max / 1e3 == pytest.approx(FIG4["tau_max_kpa"], rel=0.01)
+    # the screen's lug pressure is k z_c^n of its own sinkage (k in kPa/cm^n): k = 105
+    assert 105.0 * (FIG4["sinkage_m"] * 100) ** 1.3 == pytest.approx(
+        FIG4["lug_pressure_kpa"], rel=1e-5)
     # lug and tread-band pressure at the centre: k z_c^n and k (z_c - lug)^n
     # (here z_c = 0.0238 m < lug height: the tread band does not touch, band pressure 0)
     assert c.peak_pressure > 0 and c.band_pressure == 0.0
@@ -105,3 +108,5 @@ def test_presets_equal_defaults():
     for key, value in U650_SANDY_LOAM.items():
         assert d[key] == value
     assert FIG4_SCREEN["soil.k"] == 105.0
+    assert FIG4_SCREEN["tyre.deflection_m"] == FIG4["deflection_set_m"] == 0.03
+    assert FIG4_SCREEN["tyre.lug_height_m"] == FIG4["lug_height_m"] == 0.025

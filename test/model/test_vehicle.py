@@ -252,9 +252,11 @@ def test_vehicle_checks():
     with pytest.raises(ModelError, match='wheelbase'):
         Vehicle(0.0, 0.5, 0.0, a, Axle(20e3, True, 2))
     v = Vehicle(2.5, 0.5, 0.02, a, Axle(20e3, True, 2))
-    assert v.axle_loads(1000.0) == (10e3 - 200.0, 20e3 + 200.0)
-    assert v.front_slip_from_lead(0.1) == pytest.approx(1 - 0.9 / 1.02)
     assert v.weight == 30e3 and v.transfer_ratio == pytest.approx(0.2)
+    # a given pull moves P h / L = 1000 * 0.5 / 2.5 N from the front axle to the rear
+    st = build_tractor(*params()).solve(0.1, pull=1000.0)
+    assert (st.front_load, st.rear_load) == pytest.approx((15e3 - 200.0, 30e3 + 200.0),
+                                                          rel=1e-12)
 
 
 def test_tractor_arrays_follow_the_slip_rules():

@@ -833,13 +833,6 @@ class OnlineIdentifier:
         then, with ``identify.apply``, the prior with the identified values."""
         return self.identified_params() if self._estimate.applied else dict(self.prior)
 
-    def model_for_prediction(self):
-        """The model of :meth:`params_for_prediction` (``predictor.model_at``; a
-        re-parametrisation, no contact solve for soil values), or None without
-        ``model_at``."""
-        model_at = getattr(self.predictor, "model_at", None)
-        return None if model_at is None else model_at(validate(self.params_for_prediction()))
-
     def model_for_advice(self):
         """The model of :meth:`identified_params` -- the one :attr:`optimum` is for, so
         the slip advice's current TE (``predict_one(s)[1]``) lies on the same curve --, or

@@ -246,16 +246,13 @@ class BagWriter:
         only with ``fsync``); None: :attr:`default_opener`, else the built-in ``open``.  For
         fault injection (a file whose ``write`` raises ``OSError(ENOSPC)`` is a full disk).
     :param encoder: the MCAP file layer: 'fast' (:class:`.mcap_records.RecordWriter`) or 'mcap'
-        (:class:`.mcap_records.LibraryWriter`: ``mcap.writer.Writer``'s public API); None:
-        :attr:`default_encoder` ('fast').
+        (:class:`.mcap_records.LibraryWriter`: ``mcap.writer.Writer``'s public API); the node
+        passes its ``log_encoder``.
     """
 
     #: the opener of writers constructed with ``opener=None`` (None: the built-in ``open``);
     #: a public seam for tests whose writer is built by someone else (the node)
     default_opener: ClassVar[Optional[Callable[[str, str], IO[Any]]]] = None
-    #: the file layer of writers constructed with ``encoder=None`` (the bench measures the
-    #: node with 'mcap' through it)
-    default_encoder: ClassVar[str] = 'fast'
 
     def __init__(self, log_dir: Optional[str] = None, *, path: Optional[str] = None,
                  prefix: str = 'tire_traction', flush_period_s: float = 0.5,
@@ -267,10 +264,9 @@ class BagWriter:
                  max_pending: int = 1 << 20, max_pending_bytes: int = 256 << 20,
                  full_wait_s: float = 0.1, poll_s: float = 0.01,
                  opener: Optional[Callable[[str, str], IO[Any]]] = None,
-                 encoder: Optional[str] = None):
+                 encoder: str = 'fast'):
         if log_dir is None and path is None:
             raise ValueError('BagWriter needs log_dir or path')
-        encoder = encoder or BagWriter.default_encoder
         if encoder not in ('fast', 'mcap'):
             raise ValueError(f"encoder {encoder!r}: 'fast' or 'mcap'")
         self._opener_arg = opener
@@ -327,6 +323,11 @@ class BagWriter:
         self._thread: Optional[threading.Thread] = None
 
     # -- state ----------------------------------------------------------------------------
+    @property
+    def encoder(self) -> str:
+        """The MCAP file layer this writer was built with: 'fast' or 'mcap'."""
+        return self._encoder
+
     @property
     def ok(self) -> bool:
         """True while logging works (opened, not closed, no error)."""

@@ -12,6 +12,7 @@ lug height 0.025 m, the elliptic model.
 """
 from __future__ import annotations
 
+from ..model.paper import FIG4
 from .parameters import defaults
 
 __all__ = ["U650_SANDY_LOAM", "FIG4_SCREEN", "PRESETS"]
@@ -34,8 +35,8 @@ U650_SANDY_LOAM = {
     "tyre.super_ellipse_exponent": 3.5,
 }
 
-FIG4_SCREEN = {**U650_SANDY_LOAM, "soil.k": 105.0, "tyre.deflection_m": 0.03,
-               "tyre.lug_height_m": 0.025, "model.deformation": "elliptic"}
+FIG4_SCREEN = {**U650_SANDY_LOAM, "soil.k": 105.0, "tyre.deflection_m": FIG4["deflection_set_m"],
+               "tyre.lug_height_m": FIG4["lug_height_m"], "model.deformation": "elliptic"}
 
 PRESETS = {"u650_sandy_loam": U650_SANDY_LOAM, "fig4_screen": FIG4_SCREEN}
 

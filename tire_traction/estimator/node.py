@@ -63,12 +63,15 @@ class TractionEstimator(Node):
     """Live slip, predicted and measured net traction and efficiency, MCAP log, diagnostics.
 
     Constructible with any ``rclpy.node.Node`` keyword argument (``context=``,
-    ``parameter_overrides=``, ``namespace=``).  Raises :class:`ConfigurationError` for an
+    ``parameter_overrides=``, ``namespace=``), and ``log_encoder``: the MCAP file layer of
+    its log, ``'fast'`` (default) or ``'mcap'`` (:class:`~tire_traction.bagio.BagWriter`'s
+    ``encoder``; the bench measures both).  Raises :class:`ConfigurationError` for an
     unknown parameter override or a string parameter outside its choices.
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, *, log_encoder: str = 'fast', **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        self._log_encoder = log_encoder
         self._own_rejection = False
         self._pending = None
         self._writer = None
@@ -522,7 +525,7 @@ class TractionEstimator(Node):
         w = BagWriter(log_dir, prefix='tire_traction', compression=g('log_compression'),
                       flush_period_s=float(g('log_flush_period_s')),
                       custom_data={'tire_traction.node': self.get_fully_qualified_name()},
-                      on_error=self._on_log_error)
+                      on_error=self._on_log_error, encoder=self._log_encoder)
         self._writer = w
         if not w.open():
             return

@@ -164,10 +164,6 @@ class ContactSolution:
     band_pressure: float       # k (z_c - lug height)^n at the centre, tread band [Pa]
     tau_max: float             # [Pa], eq. (12) (see model.tau_max)
 
-    @property
-    def beta_deg(self) -> float:
-        return math.degrees(self.beta)
-
     def for_parameters(self, p: SIParameters) -> "ContactSolution":
         """The patch with the load-dependent stresses of another parameter set.
 

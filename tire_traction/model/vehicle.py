@@ -160,23 +160,6 @@ class Vehicle:
     def front_driven(self) -> bool:
         return bool(self.front.driven and self.front.wheels)
 
-    def axle_loads(self, pull: float) -> Tuple[float, float]:
-        """Dynamic axle loads (W_front, W_rear) [N] with drawbar pull ``pull`` [N].
-
-        (W_front, W_rear) [N] with drawbar pull ``pull`` [N] (ASAE D497; the front is
-        not clamped here: a negative value means the front lifts off).
-        """
-        d = pull * self.transfer_ratio
-        return self.front.static_load - d, self.rear.static_load + d
-
-    def front_slip_from_lead(self, rear_slip: float) -> float:
-        """Front slip from the rear slip and the kinematic lead [-].
-
-        1 - s_front = (1 - s_rear)/(1 + λ): the front slip of a driven front axle whose
-        wheel speeds are not measured [-].
-        """
-        return 1.0 - (1.0 - rear_slip) / (1.0 + self.front_lead)
-
 
 class LoadTable:
     """A wheel model tabulated over wheel load, interpolated linearly in W.
