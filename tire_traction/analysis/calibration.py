@@ -4,14 +4,14 @@
 The semi-empirical model needs bevameter soil values (k, n, c, phi, K) that few farms
 have; the empirical baselines need the cone index.  This tool estimates the chosen
 parameters from a run the user already recorded: the run is read and segmented exactly as
-``tire-traction replay`` does it (:func:`tire_traction.replay.read_run`,
-:func:`tire_traction.segmentation.segment_run`: one point per pass = mean net traction of
+``tire-traction replay`` does it (:func:`read_points`: the replay's streaming reader and
+segmentation, :mod:`tire_traction.analysis.runs`: one point per pass = mean net traction of
 n_i windows, its standard error SE_i and its slip), and the parameters theta minimise
 
     chi^2(theta) = sum_i ((F_N(s_i; theta) - d_i) / SE_i)^2
 
 (:func:`scipy.optimize.least_squares`, trust-region reflective, within bounds: the
-parameter's allowed range of :data:`tire_traction.params.PARAMETERS`, tightened to plausible
+parameter's allowed range of :data:`tire_traction.config.PARAMETERS`, tightened to plausible
 soil values by :data:`PLAUSIBLE_BOUNDS`).
 
 Uncertainty: with J the Jacobian of the weighted residuals at the optimum (central
@@ -98,7 +98,7 @@ _BOUND_TOL = 1e-6       # [fraction of the range] "at its bound"
 class CalibrationPoint:
     """One experimental point (SI): slip [-], mean net traction [N], its SE [N], n_i.
 
-    Attribute names are those of :class:`tire_traction.segmentation.PassResult`, so the
+    Attribute names are those of :class:`tire_traction.analysis.segmentation.PassResult`, so the
     segmentation's points can be passed to :func:`calibrate` directly.
     """
 

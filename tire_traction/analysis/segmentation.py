@@ -29,11 +29,11 @@ Rule (all thresholds in :class:`SegmentationConfig`):
 Slip per force sample: the wheel angular speed ω and ground speed v are linearly interpolated
 at the force stamp between their bracketing samples; the value is used only when the nearest
 sample of each series is within ``align_tolerance_s``. Slip is then
-``tire_traction.slip.slip_ratio(ω, v, r_rolling)``; samples whose status is not OK (standstill,
-skid, reversing, invalid) have no slip and are left out of the slip means (their force still
-counts). Measured traction efficiency per sample is F·v / (T·ω) where the axle torque T is
-recorded and T·ω > 0. A wheel / ground / torque sample is not interpolated across a gap of
-more than ``max_interp_gap_s`` (60 s) in its series: a force sample within the tolerance of
+``tire_traction.analysis.slip.slip_ratio(ω, v, r_rolling)``; samples whose status is not OK
+(standstill, skid, reversing, invalid) have no slip and are left out of the slip means (their
+force still counts). Measured traction efficiency per sample is F·v / (T·ω) where the axle
+torque T is recorded and T·ω > 0. A wheel / ground / torque sample is not interpolated across
+a gap of more than ``max_interp_gap_s`` (60 s) in its series: a force sample within the tolerance of
 the last sample before such a dropout has no value from that series (it bounds the memory of
 the streaming segmenter when a sensor dies; with gaps up to 60 s nothing changes).
 

@@ -1,7 +1,7 @@
 """The parameter contract shared by the CLI, the replay tool and the estimator node.
 
 Every model parameter has one name, one default (the paper's case, see
-:mod:`tire_traction.presets`), one unit and one allowed range.  Names carry the paper's
+:mod:`tire_traction.config.presets`), one unit and one allowed range.  Names carry the paper's
 units (kN, kPa, degrees) so that a soil report's numbers can be typed in as printed;
 :func:`to_si` converts them once, at the edge, into the SI values the model uses.
 
@@ -185,7 +185,7 @@ def validate(params: Mapping[str, Any], *, allow_unknown: bool = False) -> dict[
     Raises :class:`ParameterError` for an unknown name (unless ``allow_unknown``), a value
     of the wrong type or outside its range, or an inconsistent combination (deflection at or
     beyond the section height, or beyond the unloaded radius).  Whether the contact geometry
-    has a solution is checked by the model solve (:class:`tire_traction.traction.ModelError`).
+    has a solution is checked by the model solve (:class:`tire_traction.errors.ModelError`).
     """
     out = defaults()
     for name, value in params.items():

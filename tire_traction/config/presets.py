@@ -1,7 +1,8 @@
-"""Parameter presets in the paper's units (the names of :mod:`tire_traction.params`).
+"""Parameter presets in the paper's units (the names of
+:mod:`tire_traction.config.parameters`).
 
-``U650_SANDY_LOAM`` is the paper's case and equals :func:`params.defaults`: the U-650
-tractor's driving wheel 14.00-38 (table 1) on the sandy loam of table 3, super-ellipse
+``U650_SANDY_LOAM`` is the paper's case and equals :func:`tire_traction.config.defaults`:
+the U-650 tractor's driving wheel 14.00-38 (table 1) on the sandy loam of table 3, super-ellipse
 exponent 3.5, z_p = 0.02 m (table 4), q_p = 27000 kN/m^3 (fig. 4).  The contact width is
 0.300 m, not table 1's 0.370 m section width: table 4's constant l_w is 0.300 and eq. (7)
 gives the elliptic l_w = 0.319 only from b = 0.300 (docs/model.md "Which width").

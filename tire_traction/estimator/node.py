@@ -64,7 +64,7 @@ class TractionEstimator(Node):
 
     Constructible with any ``rclpy.node.Node`` keyword argument (``context=``,
     ``parameter_overrides=``, ``namespace=``), and ``log_encoder``: the MCAP file layer of
-    its log, ``'fast'`` (default) or ``'mcap'`` (:class:`~tire_traction.bagio.BagWriter`'s
+    its log, ``'fast'`` (default) or ``'mcap'`` (:class:`~tire_traction.bagio.writer.BagWriter`'s
     ``encoder``; the bench measures both).  Raises :class:`ConfigurationError` for an
     unknown parameter override or a string parameter outside its choices.
     """

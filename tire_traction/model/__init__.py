@@ -8,6 +8,9 @@ One module per physical concern, each equation in one place (docs/model.md has t
 * :mod:`.traction` -- gross and net traction, eq. 16 (:class:`TractionModel`)
 * :mod:`.baselines` -- Brixius (1987), Wismer & Luth (1974)
 * :mod:`.registry` -- the model kinds
+* :mod:`.vehicle` -- the tractor: axles, weight transfer, load tables (docs/tractor.md)
+* :mod:`.curves` -- what every model shares: slip handling, eq. 16, the slip-sweep record
+* :mod:`.inputs` -- :class:`SIParameters`, the model's inputs in SI units
 * :mod:`.paper` -- the paper's printed numbers
 
 Inputs are :class:`SIParameters` (SI units); ``tire_traction.config`` turns the paper-unit

@@ -16,7 +16,7 @@ Both classes have exactly the interface of
 (N, Pa, m), slip as a 0-1 ratio; a scalar slip gives a float, an array gives an array of the
 same shape; NaN slip gives NaN (:mod:`tire_traction.model.curves`).
 
-Parameters used (paper-unit names of :mod:`tire_traction.params`):
+Parameters used (paper-unit names of :mod:`tire_traction.config.parameters`):
 
 ====================  ==========================  =====================================
 symbol                parameter                   used by
