@@ -2,7 +2,7 @@
 the tractor-level set-up of a params file, the models to score, reading and segmenting a
 run, scoring it (the replay's result and its JSON document) and calibrating it.
 
-The two commands and ``tire-traction season`` (:mod:`tire_traction.season`) call these
+The two commands and ``tire-traction season`` call these
 functions, so a season's numbers for a bag are those of the single-bag commands by
 construction.  SI units inside (N, m, slip 0-1).
 """
