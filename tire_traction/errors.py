@@ -21,6 +21,8 @@ class                      layer                       raised for
 ``BagError``               ``tire_traction.bagio``     see :mod:`tire_traction.bagio.errors`
 :class:`EstimatorError`    ``tire_traction.estimator`` a node configuration that cannot run
                                                        (:class:`ConfigurationError`)
+:class:`FieldError`        ``tire_traction.field``     a bag that cannot be mapped (no
+                                                       position topic, never a fix)
 =========================  ==========================  ==================================
 
 The value-like errors also derive from :class:`ValueError` (and the bag errors from the
@@ -39,6 +41,7 @@ __all__ = [
     "CalibrationError",
     "EstimatorError",
     "ConfigurationError",
+    "FieldError",
 ]
 
 
@@ -87,3 +90,8 @@ class ConfigurationError(EstimatorError, ValueError):
     ``--params-file``, ``-p`` or ``parameter_overrides``), a string parameter outside its
     choices, a malformed params file, a dependency the configuration needs is missing.
     ``main()`` prints it as one line and exits 2."""
+
+
+class FieldError(TireTractionError, ValueError):
+    """A field map that cannot be made: a bag without a position topic (the message names
+    the bag and the topics it has), a position that never has a fix."""

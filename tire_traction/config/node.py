@@ -31,13 +31,23 @@ NODE_PARAMETERS: Dict[str, tuple] = {
     'drawbar_force_topic': ('drawbar_force', 'drawbar force input topic (force.x [N], pull '
                             "positive; relative: resolved in the node's namespace)", None, True,
                             ()),
+    'position_topic': ('fix', "GNSS position input topic (sensor_msgs/NavSatFix; relative: "
+                       "resolved in the node's namespace; '' = no position input): each "
+                       'estimate with a position is published on ~/position', None, True, ()),
+    'position_interpolation_span_s': (1.0, 'the GNSS position is linearly interpolated at an '
+                                      "estimate's stamp between fixes at most this far apart "
+                                      '[s] (GNSS: 1-10 Hz; else the nearest fix within '
+                                      'sync_tolerance_s)', (0.0, 10.0), True, ()),
     'wheel_speed_type': ('joint_state', "wheel speed message: 'joint_state' = sensor_msgs/"
                          "JointState velocity [rad/s] (effort = axle torque [N m]); 'twist' = "
                          "geometry_msgs/TwistStamped linear.x = omega*r [m/s]", None, True,
                          ('joint_state', 'twist')),
     'ground_speed_type': ('twist', "ground speed message: 'twist' = geometry_msgs/TwistStamped "
                           "linear.x [m/s]; 'odometry' = nav_msgs/Odometry twist.twist.linear.x "
-                          "[m/s]", None, True, ('twist', 'odometry')),
+                          "[m/s]; 'twist_covariance' = geometry_msgs/TwistWithCovarianceStamped "
+                          "as GNSS drivers publish it (ENU): the horizontal speed "
+                          "sqrt(x^2 + y^2) [m/s]", None, True,
+                          ('twist', 'odometry', 'twist_covariance')),
     'wheel_joint': ('', "JointState joint name(s) of the driven wheel(s), comma-separated; "
                     "their mean speed is used ('' = every joint, whose speeds must agree "
                     "within 1 %)", None, True, ()),

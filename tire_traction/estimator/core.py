@@ -83,7 +83,8 @@ from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_
                       build_model, build_tractor, identify_defaults, identify_settings,
                       is_tractor, validate, validate_vehicle)
 from ..errors import ConfigurationError, ModelError, ParameterError, SignalError
-from ..signals import JOINT_STATE, ODOMETRY, TWIST_STAMPED, WheelGroups, make_decoder
+from ..signals import (GROUND_SPEED_TYPES, JOINT_STATE, TWIST_STAMPED, WheelGroups,
+                       make_decoder)
 from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, Status
 
 __all__ = ["EstimatorCore", "CoreSettings", "Proposal", "INPUTS", "LIVE_NODE_PARAMETERS",
@@ -350,7 +351,7 @@ class EstimatorCore:
         topics = topics or {}
         self.inputs = [_Input(k, topics.get(k, k), now) for k in INPUTS]
         wtype = TWIST_STAMPED if s.wheel_type == "twist" else JOINT_STATE
-        gtype = ODOMETRY if s.ground_type == "odometry" else TWIST_STAMPED
+        gtype = GROUND_SPEED_TYPES[s.ground_type]
         self.input_types = {"wheel_speed": wtype, "ground_speed": gtype,
                             "drawbar_force": "geometry_msgs/msg/WrenchStamped"}
         if self.tractor_mode:
@@ -389,6 +390,7 @@ class EstimatorCore:
         self.published = collections.Counter()
         self._fallback = False       # tractor mode: predict what waited for a force in vain
         self._soil = None            # identify / advice (estimator.soil.SoilWiring), or None
+        self._position = None        # GNSS position (estimator.position.PositionWiring)
         # model
         self.model = None
         self.model_error = ""
@@ -407,6 +409,14 @@ class EstimatorCore:
             self.model_error = f"{type(exc).__name__}: {exc}"
         else:
             self.apply(prop)
+        # GNSS position: only when the caller names its topic (the node: position_topic,
+        # default 'fix'; estimate: when the bag has it); before the soil wiring, which
+        # wraps the slip emitter after us
+        if params.get("position_topic"):
+            from .position import PositionWiring
+            self._position = PositionWiring(
+                self, topics.get("position", self.params["position_topic"]),
+                float(self.params["position_interpolation_span_s"]))
         self._init_soil(params)
 
     # ------------------------------------------------------------------ settings, model
@@ -620,6 +630,12 @@ class EstimatorCore:
         t = r.stamp_ns or receipt_ns
         self._intake(inp, _WHEEL, t, (omega, power), receipt_ns)
 
+    def position(self, buf, receipt_ns: int) -> None:
+        """A NavSatFix message (raw CDR) received at ``receipt_ns`` (ignored without
+        ``position_topic``)."""
+        if self._position is not None:
+            self._position.fix(buf, receipt_ns)
+
     def ground(self, buf, receipt_ns: int) -> None:
         """A ground-speed message (raw CDR) received at ``receipt_ns``."""
         self._scalar(_GROUND, self._dec_g, buf, receipt_ns)
@@ -773,6 +789,8 @@ class EstimatorCore:
         self.inputs[_GROUND].unused += self._ser_g.clear()
         self.inputs[_FORCE].unused += self._ser_f.clear()
         self._slips.clear()
+        if self._position is not None:
+            self._position.clear()
 
     # ------------------------------------------------------------------ pairing
     def _dispatch(self, sig: int, t: int, v, rx: int) -> None:
@@ -1309,6 +1327,8 @@ class EstimatorCore:
                                ("last_rejection", self.last_rejection)]))
         if self.tractor_mode:
             out.append(self._vehicle_status())
+        if self._position is not None:
+            out += self._position.statuses()
         if self._soil is not None:
             out += self._soil.statuses(now)
         return out

@@ -519,7 +519,7 @@ class TractionEstimator(Node):
     # ------------------------------------------------------------------ logging
     def _start_log(self, topics) -> None:
         from ..bagio.writer import BagWriter
-        from ..signals import JOINT_STATE, ODOMETRY, TWIST_STAMPED
+        from ..signals import GROUND_SPEED_TYPES, JOINT_STATE, TWIST_STAMPED
         g = self._pget
         log_dir = os.path.expanduser(g('log_dir'))
         w = BagWriter(log_dir, prefix='tire_traction', compression=g('log_compression'),
@@ -531,8 +531,7 @@ class TractionEstimator(Node):
             return
         types = {'wheel_speed': TWIST_STAMPED if g('wheel_speed_type') == 'twist'
                  else JOINT_STATE,
-                 'ground_speed': ODOMETRY if g('ground_speed_type') == 'odometry'
-                 else TWIST_STAMPED,
+                 'ground_speed': GROUND_SPEED_TYPES[g('ground_speed_type')],
                  'drawbar_force': 'geometry_msgs/msg/WrenchStamped'}
         for key in INPUTS:
             self._ch[key] = w.add_topic(topics[key], types[key], qos=self._in_qos)

@@ -14,10 +14,11 @@ import struct
 from dataclasses import dataclass
 from typing import Callable, Dict, Optional, Sequence
 
-from ..signals import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, stamped_packer
+from ..signals import JOINT_STATE, NAV_SAT_FIX, VECTOR3_STAMPED, WRENCH_STAMPED, stamped_packer
 
 __all__ = ["OutputSpec", "OUTPUTS", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR", "LEVEL_STALE",
-           "Status", "make_packers", "make_emitters", "outputs_for", "joint_state_packer"]
+           "Status", "make_packers", "make_emitters", "outputs_for", "joint_state_packer",
+           "nav_sat_fix_packer"]
 
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE = 0, 1, 2, 3
 
@@ -86,6 +87,13 @@ OUTPUTS: Dict[str, OutputSpec] = {o.key: o for o in (
                ("vector.x", "vector.y", "vector.z"),
                "x = slip of best tractive efficiency s* 0..1, y = TE(s*), z = TE at the "
                "averaged current slip (the tractor's TE in tractor mode)", feature="advice"),
+    # GNSS position (position_topic; docs/field.md)
+    OutputSpec("position", "~/position", NAV_SAT_FIX,
+               ("status.status", "latitude", "longitude", "altitude", "position_covariance",
+                "position_covariance_type"),
+               "the GNSS fix at the estimate's stamp (one per ~/slip with a position): "
+               "latitude, longitude [deg], altitude [m] and covariance [m^2] interpolated; "
+               "status and covariance type of the nearest fix", feature="position"),
 )}
 
 
@@ -141,11 +149,33 @@ def joint_state_packer(frame_id: str = "") -> Callable:
     return pack
 
 
+def nav_sat_fix_packer(frame_id: str = "") -> Callable:
+    """CDR (little endian, XCDR1) packer of ``sensor_msgs/msg/NavSatFix``:
+    ``pack(stamp_ns, status, latitude, longitude, altitude, covariance (9), covariance_type)
+    -> bytes`` (``status.service`` 0; alignment relative to the payload: 2 for the uint16,
+    8 for the doubles)."""
+    fb = frame_id.encode() + b"\x00"
+    off = 4 + 4 + len(fb) + 1                  # payload offset after status.status
+    pad1 = off % 2
+    off += pad1 + 2
+    pad2 = (-off) % 8
+    st = struct.Struct("<4siII%dsb%dxH%dx12dB" % (len(fb), pad1, pad2))
+    enc = b"\x00\x01\x00\x00"
+    g = 1_000_000_000
+
+    def pack(stamp_ns, status, lat, lon, alt, cov, ctype):
+        return st.pack(enc, stamp_ns // g, stamp_ns % g, len(fb), fb, int(status), 0,
+                       lat, lon, alt, *cov, int(ctype))
+    return pack
+
+
 def make_packers(frame_id: str = "") -> Dict[str, Callable]:
     """``{key: pack(stamp_ns, *values) -> CDR bytes}`` for every output."""
     out = {}
     for key, spec in OUTPUTS.items():
-        if spec.msgtype == JOINT_STATE:
+        if spec.msgtype == NAV_SAT_FIX:
+            out[key] = nav_sat_fix_packer(frame_id)
+        elif spec.msgtype == JOINT_STATE:
             out[key] = joint_state_packer(frame_id)
         else:
             out[key] = stamped_packer(frame_id, 6 if spec.msgtype == WRENCH_STAMPED else 3,

@@ -18,15 +18,19 @@ The same module packs the node's outputs (``Header + n float64``) into CDR bytes
 """
 from __future__ import annotations
 
+import math
 import struct
 from typing import Optional
 
-__all__ = ["header_double", "odometry_speed", "JointStateReader", "stamped_packer",
-           "MISSING"]
+__all__ = ["header_double", "header_horizontal_speed", "nav_sat_fix", "odometry_speed",
+           "JointStateReader", "stamped_packer", "MISSING"]
 
 _HDR = struct.Struct("<iII")       # header.stamp.sec, .nanosec, frame_id length (at offset 4)
 _U32 = struct.Struct("<I")
 _F64 = struct.Struct("<d")
+_XY = struct.Struct("<2d")
+_I8 = struct.Struct("<b")
+_FIX = struct.Struct("<12d")
 
 #: returned by :class:`JointStateReader` for a well-formed message that lacks what is asked
 #: (a joint not in ``name``, fewer velocities than names): see ``JointStateReader.problem``
@@ -44,6 +48,43 @@ def header_double(buf, n_doubles: int = 6) -> Optional[tuple]:
     if p + 8 * n_doubles > len(buf):
         return None
     return sec * 1_000_000_000 + nsec, _F64.unpack_from(buf, p)[0]
+
+
+def header_horizontal_speed(buf) -> Optional[tuple]:
+    """(stamp [ns], sqrt(x^2 + y^2) [m/s]) of ``twist.twist.linear`` of a
+    geometry_msgs/TwistWithCovarianceStamped (Header, 6 doubles, 36 doubles of covariance),
+    or None (not plain little-endian CDR)."""
+    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
+        return None
+    sec, nsec, n = _HDR.unpack_from(buf, 4)
+    p = 16 + n
+    p += (4 - p) & 7
+    if p + 8 * 42 > len(buf):
+        return None
+    x, y = _XY.unpack_from(buf, p)
+    return sec * 1_000_000_000 + nsec, math.hypot(x, y)
+
+
+def nav_sat_fix(buf) -> Optional[tuple]:
+    """(stamp [ns], status, latitude [deg], longitude [deg], altitude [m], covariance (9
+    doubles, ENU [m^2]), covariance type) of a sensor_msgs/NavSatFix, or None (not plain
+    little-endian CDR)."""
+    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
+        return None
+    sec, nsec, n = _HDR.unpack_from(buf, 4)
+    p = 16 + n                                     # status.status (int8)
+    if p + 4 > len(buf):
+        return None
+    status = _I8.unpack_from(buf, p)[0]
+    p += 1
+    p += (4 - p) & 1                               # status.service (uint16), 2-aligned
+    p += 2
+    p += (4 - p) & 7
+    if p + 8 * 12 + 1 > len(buf):
+        return None
+    v = _FIX.unpack_from(buf, p)
+    return (sec * 1_000_000_000 + nsec, status, v[0], v[1], v[2], v[3:12],
+            buf[p + 96])
 
 
 def odometry_speed(buf) -> Optional[tuple]:

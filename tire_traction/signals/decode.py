@@ -29,11 +29,14 @@ import math
 from typing import NamedTuple, Optional, Sequence
 
 from ..errors import SignalError
-from .cdr import MISSING, JointStateReader, header_double, odometry_speed
-from .types import (JOINT_STATE, ODOMETRY, SIGNAL_TYPES, TWIST_STAMPED, WRENCH_STAMPED,
+from .cdr import (MISSING, JointStateReader, header_double, header_horizontal_speed,
+                  nav_sat_fix, odometry_speed)
+from .types import (JOINT_STATE, NAV_SAT_FIX, ODOMETRY, POSITION_TYPES, SIGNAL_TYPES,
+                    TWIST_STAMPED, TWIST_WITH_COVARIANCE_STAMPED, WRENCH_STAMPED,
                     normalize_type)
 
 __all__ = ["WheelReading", "WheelDecoder", "ScalarDecoder", "WheelGroups", "make_decoder",
+           "Fix", "FixDecoder",
            "library_decoder", "AGREEMENT"]
 
 #: joints whose speeds agree within this relative difference are averaged when no joint is
@@ -146,7 +149,9 @@ class WheelDecoder:
 
 class ScalarDecoder:
     """Ground speed (TwistStamped ``twist.linear.x`` or Odometry ``twist.twist.linear.x``
-    [m/s]) or drawbar force (WrenchStamped ``wrench.force.x`` [N]): ``(stamp_ns, value)``."""
+    [m/s], body frame; TwistWithCovarianceStamped: the horizontal speed
+    sqrt(x^2 + y^2) of ``twist.twist.linear`` [m/s], as GNSS drivers publish it in ENU) or
+    drawbar force (WrenchStamped ``wrench.force.x`` [N]): ``(stamp_ns, value)``."""
 
     def __init__(self, signal: str, msgtype: str):
         self.msgtype = normalize_type(msgtype)
@@ -154,7 +159,8 @@ class ScalarDecoder:
             raise SignalError(f"{signal} cannot come from {msgtype} "
                               f"(accepted: {', '.join(SIGNAL_TYPES.get(signal, ()))})")
         self.signal = signal
-        self._fast = odometry_speed if self.msgtype == ODOMETRY else header_double
+        self._fast = {ODOMETRY: odometry_speed, TWIST_WITH_COVARIANCE_STAMPED:
+                      header_horizontal_speed}.get(self.msgtype, header_double)
 
     def __call__(self, buf) -> tuple:
         r = self._fast(buf)
@@ -165,13 +171,59 @@ class ScalarDecoder:
             return _stamp(m.header), float(m.twist.twist.linear.x)
         if self.msgtype == WRENCH_STAMPED:
             return _stamp(m.header), float(m.wrench.force.x)
+        if self.msgtype == TWIST_WITH_COVARIANCE_STAMPED:
+            lin = m.twist.twist.linear
+            return _stamp(m.header), math.hypot(float(lin.x), float(lin.y))
         return _stamp(m.header), float(m.twist.linear.x)
 
 
+class Fix(NamedTuple):
+    """One GNSS fix (sensor_msgs/NavSatFix).
+
+    stamp_ns : header stamp [ns]
+    status : ``status.status`` (-1 no fix, 0 fix, 1 SBAS, 2 GBAS / RTK)
+    latitude, longitude : [deg, WGS84]
+    altitude : [m]
+    covariance : ``position_covariance``, 9 doubles, ENU [m^2], row-major
+    covariance_type : ``position_covariance_type`` (0 unknown .. 3 known)
+    """
+
+    stamp_ns: int
+    status: int
+    latitude: float
+    longitude: float
+    altitude: float
+    covariance: tuple
+    covariance_type: int
+
+
+class FixDecoder:
+    """A NavSatFix's :class:`Fix` (``struct`` fast path, the library decoder otherwise)."""
+
+    def __init__(self, msgtype: str = NAV_SAT_FIX):
+        self.msgtype = normalize_type(msgtype)
+        if self.msgtype not in POSITION_TYPES:
+            raise SignalError(f"position cannot come from {msgtype} "
+                              f"(accepted: {', '.join(POSITION_TYPES)})")
+
+    def __call__(self, buf) -> Fix:
+        r = nav_sat_fix(buf)
+        if r is not None:
+            return Fix(r[0], r[1], r[2], r[3], r[4], tuple(r[5]), int(r[6]))
+        m = _slow(self.msgtype, buf)
+        return Fix(_stamp(m.header), int(m.status.status), float(m.latitude),
+                   float(m.longitude), float(m.altitude),
+                   tuple(float(x) for x in m.position_covariance),
+                   int(m.position_covariance_type))
+
+
 def make_decoder(signal: str, msgtype: str, joints: Sequence[str] = ()):
-    """The decoder of ``signal`` ('wheel', 'ground', 'force') for messages of ``msgtype``."""
+    """The decoder of ``signal`` ('wheel', 'ground', 'force', 'position') for messages of
+    ``msgtype``."""
     if signal == "wheel":
         return WheelDecoder(msgtype, joints)
+    if signal == "position":
+        return FixDecoder(msgtype)
     return ScalarDecoder(signal, msgtype)
 
 
