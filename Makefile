@@ -17,7 +17,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: all venv test lint run run-tractor run-season bench soak clean
+.PHONY: all venv test lint run run-tractor run-season run-field bench soak clean
 
 all: test
 
@@ -52,6 +52,12 @@ run-tractor: $(STAMP)
 run-season: $(STAMP)
 	test -d out/season_bags || $(VENV)/bin/tire-traction make-bag --kind season out/season_bags
 	$(VENV)/bin/tire-traction season out/season_bags --tractor-params mfwd=config/mfwd_tractor.yaml --out out/season
+
+# the synthetic two-zone field (bags/field_zones, GNSS) -> its map: out/field_zones_map/
+# map.geojson, map.png, map.mcap (docs/field.md)
+run-field: $(STAMP)
+	$(VENV)/bin/tire-traction map bags/field_zones --params config/field_zones.yaml \
+		--out out/field_zones_map --force
 
 bench: $(STAMP)
 	$(VPY) bench/run_bench.py

@@ -35,6 +35,7 @@ data_files = [
 for dest, pattern in (
     ('share/' + package_name + '/bags/plowing_u650', 'bags/plowing_u650/*'),
     ('share/' + package_name + '/bags/mfwd_tractor', 'bags/mfwd_tractor/*'),
+    ('share/' + package_name + '/bags/field_zones', 'bags/field_zones/*'),
     ('share/' + package_name + '/config', 'config/*.yaml'),
     ('share/' + package_name + '/launch', 'launch/*.launch.py'),
 ):
@@ -60,6 +61,7 @@ setup(
         'pyyaml',
         'matplotlib',
         'tqdm',
+        'pyproj',
     ],
     # jsonschema: only tire_traction.schemas.validate / errors need it (the tests do)
     extras_require={'test': ['pytest', 'hypothesis', 'jsonschema'],

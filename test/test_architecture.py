@@ -31,8 +31,10 @@ ALLOWED = {
     'estimator': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis'},
     'playback': {'errors', 'bagio', 'signals'},
     'season': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'field', 'schemas'},
+    'field': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'estimator',
+              'schemas'},
     'cli': {'errors', 'model', 'config', 'signals', 'bagio', 'analysis', 'synth', 'estimator',
-            'playback', 'resources', 'schemas', 'season'},
+            'playback', 'resources', 'schemas', 'season', 'field'},
 }
 #: third-party packages a layer may import (besides numpy, scipy and the standard library)
 THIRD_PARTY = {

@@ -21,6 +21,8 @@ ROSDEP_PYTHON_KEYS = {
     'python3-pytest': 'pytest', 'python3-hypothesis': 'hypothesis',
     # looked up at ros/rosdistro 8468e88cc (2026-12): debian/ubuntu python3-jsonschema
     'python3-jsonschema': 'jsonschema',
+    # looked up at ros/rosdistro 8468e88cc (2026-08-22): debian/ubuntu python3-pyproj
+    'python3-pyproj': 'pyproj',
 }
 #: ROS packages (released in Jazzy: jazzy/distribution.yaml)
 ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
@@ -32,7 +34,7 @@ IMPORT_TO_KEY = {
     'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
     'rosbags': 'python3-rosbags-pip', 'mcap': 'mcap-ros2-support',
     'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'mcap-ros2-support',
-    'lz4': 'mcap-ros2-support',
+    'lz4': 'mcap-ros2-support', 'pyproj': 'python3-pyproj',
 }
 #: imported by an optional part only (tire_traction.schemas.validate): a test_depend and a
 #: setup.py extra, not an exec_depend, imported inside functions
@@ -86,7 +88,7 @@ def test_every_third_party_import_is_a_dependency():
 def test_setup_install_requires_cover_the_imports():
     setup = (REPO / 'setup.py').read_text()
     for pkg in ('numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags', 'pyyaml',
-                'matplotlib', 'tqdm'):
+                'matplotlib', 'tqdm', 'pyproj'):
         assert f"'{pkg}'" in setup, pkg
 
 

@@ -635,6 +635,23 @@ class OnlineIdentifier:
                 self.on_refit(self._estimate, pr)
         return changed
 
+    def fit_points(self, slip, force, se, slip_se=None) -> "Estimate":
+        """The estimate of these points alone, by the window's fit: the gates (p + 1 points,
+        p slip levels), the weights, the outlier screen, ``calibrate``'s intervals and
+        identifiability checks -- one point per pass or pass piece: mean slip [-], mean pull
+        [N], its SE [N], the slip's SE [-] (0 / None: unknown).  The identifier's own state
+        (window, history, estimate) is untouched; the fit starts from the prior."""
+        slip_se = np.zeros(len(slip)) if slip_se is None else slip_se
+        pts = [_Point(float(s), float(f), float(e),
+                      float(ss) if math.isfinite(float(ss)) else 0.0, i + 1, 0)
+               for i, (s, f, e, ss) in enumerate(zip(slip, force, se, slip_se))]
+        last, self._last_good = self._last_good, None
+        try:
+            fit = self._solve(pts)
+            return self._make_estimate(fit, pts, None)
+        finally:
+            self._last_good = last
+
     # ------------------------------------------------------------------ fitting
     def _window(self, t_ns: int) -> List[_Point]:
         lim = t_ns - int(round(self.settings.window_s * 1e9))

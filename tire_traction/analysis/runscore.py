@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import AnalysisError
 
 __all__ = ["jsonable", "parse_models", "load_params", "segmentation_config", "run_topics",
+           "node_value",
            "apply_tractor", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
            "ReplayRun", "replay_run", "replay_document", "calibrate_run", "calibrate_document"]
 
@@ -62,25 +63,49 @@ def load_params(path=None, overrides=None) -> dict:
     return validate(p)
 
 
+def node_value(opts, name: str):
+    """The node parameter ``name`` as the node reads it from ``opts.params`` (a node params
+    file; none: the node's default)."""
+    from ..config import NODE_NAME, NODE_PARAMETERS, load_params_file
+    from ..config.params_file import NODE_FILE_NAMES
+    path = getattr(opts, 'params', None)
+    if path:
+        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+        if name in found:
+            return found[name]
+    return NODE_PARAMETERS[name][0]
+
+
 def run_topics(opts):
     """The :class:`~tire_traction.analysis.runs.RunTopics` of the run options ``opts`` (an
     object with ``wheel_topic``, ``ground_speed_topic``, ``force_topic``, ``joint``,
-    ``namespace``: replay's and calibrate's argparse namespace)."""
+    ``namespace`` and optionally ``params``: replay's and calibrate's argparse namespace).
+    A topic or the joints that are None come from ``opts.params`` as the node reads them
+    (``wheel_speed_topic``, ``ground_speed_topic``, ``drawbar_force_topic``,
+    ``wheel_joint``; docs/field.md), else the node's defaults."""
     from .runs import RunTopics
-    return RunTopics.make(opts.wheel_topic, opts.ground_speed_topic, opts.force_topic,
-                          opts.joint, opts.namespace)
+
+    def pick(v, name):
+        return v if v is not None else str(node_value(opts, name))
+    joint = opts.joint if opts.joint is not None else (node_value(opts, 'wheel_joint') or None)
+    return RunTopics.make(pick(opts.wheel_topic, 'wheel_speed_topic'),
+                          pick(opts.ground_speed_topic, 'ground_speed_topic'),
+                          pick(opts.force_topic, 'drawbar_force_topic'), joint, opts.namespace)
 
 
 def segmentation_config(opts):
     """The :class:`~tire_traction.analysis.segmentation.SegmentationConfig` of the run
     options ``opts`` (``windows``, ``trim`` = (seconds, fraction), ``force_threshold`` [N],
-    ``min_speed`` [m/s], ``rolling_radius`` [m]), validated (AnalysisError)."""
+    ``min_speed`` [m/s], ``rolling_radius`` [m]; None: ``rolling_radius_m`` of
+    ``opts.params``, else 0.79), validated (AnalysisError)."""
     from .segmentation import SegmentationConfig
     return SegmentationConfig(windows=opts.windows, trim_s=opts.trim[0],
                               trim_fraction=opts.trim[1],
                               force_threshold_n=opts.force_threshold,
                               min_speed_m_s=opts.min_speed,
-                              rolling_radius_m=opts.rolling_radius).validate()
+                              rolling_radius_m=float(
+                                  opts.rolling_radius if opts.rolling_radius is not None
+                                  else node_value(opts, 'rolling_radius_m'))).validate()
 
 
 def apply_tractor(opts, setup, given=()) -> None:

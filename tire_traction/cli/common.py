@@ -11,8 +11,8 @@ from ..analysis.runscore import (apply_tractor, jsonable, run_topics, segmentati
 from ..analysis.runscore import load_params as load_model_params
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
-           "run_topics", "check_outputs", "json_document", "jsonable", "error", "warn",
-           "load_model_params", "given", "vehicle_setup", "vehicle_header"]
+           "run_topics", "check_outputs", "json_document", "load_node_params", "jsonable",
+           "error", "warn", "load_model_params", "given", "vehicle_setup", "vehicle_header"]
 
 
 def strip_ros_args(argv):
@@ -52,20 +52,25 @@ def parse_trim(text):
 def add_run_arguments(ap, segmentation: bool = True) -> None:
     """The options that say how a run is read (topics, namespace, joints, rolling radius)
     and, with ``segmentation``, cut into passes (n_i, trim, thresholds)."""
-    ap.add_argument("--wheel-topic", default="wheel_speed",
-                    help="JointState [rad/s] or TwistStamped [m/s] (default wheel_speed, "
-                         "resolved in --namespace)")
-    ap.add_argument("--ground-speed-topic", default="ground_speed",
-                    help="TwistStamped or Odometry [m/s] (default ground_speed)")
-    ap.add_argument("--force-topic", default="drawbar_force",
-                    help="WrenchStamped force.x [N] (default drawbar_force)")
+    ap.add_argument("--wheel-topic", default=None,
+                    help="JointState [rad/s] or TwistStamped [m/s] (default: wheel_speed_topic "
+                         "of --params, else wheel_speed; resolved in --namespace)")
+    ap.add_argument("--ground-speed-topic", default=None,
+                    help="TwistStamped or Odometry [m/s] (body frame), or "
+                         "TwistWithCovarianceStamped (GNSS, ENU: sqrt(x^2 + y^2)) (default: "
+                         "ground_speed_topic of --params, else ground_speed)")
+    ap.add_argument("--force-topic", default=None,
+                    help="WrenchStamped force.x [N] (default: drawbar_force_topic of --params, "
+                         "else drawbar_force)")
     ap.add_argument("--namespace", default="", metavar="NS",
                     help="namespace of the relative topic names (default: none, i.e. '/')")
     ap.add_argument("--joint", default=None, metavar="NAME[,NAME]",
                     help="JointState joint(s) of the driven wheel(s); their mean speed is "
-                         "used (default: every joint, whose speeds must agree within 1 %%)")
-    ap.add_argument("--rolling-radius", type=float, default=0.79, metavar="M",
-                    help="rolling radius r in s = 1 - v/(omega r) [m] (default 0.79)")
+                         "used (default: wheel_joint of --params, else every joint, whose "
+                         "speeds must agree within 1 %%)")
+    ap.add_argument("--rolling-radius", type=float, default=None, metavar="M",
+                    help="rolling radius r in s = 1 - v/(omega r) [m] (default: "
+                         "rolling_radius_m of --params, else 0.79)")
     if not segmentation:
         return
     ap.add_argument("--windows", type=int, default=9, metavar="N",
@@ -77,6 +82,25 @@ def add_run_arguments(ap, segmentation: bool = True) -> None:
                     help="plough working at or above this drawbar force [N] (default 500)")
     ap.add_argument("--min-speed", type=float, default=0.2, metavar="M/S",
                     help="tractor moving at or above this ground speed [m/s] (default 0.2)")
+
+
+def load_node_params(path=None, overrides=None) -> dict:
+    """The node's view of a params file, as ``tire-traction estimate`` runs the core: model
+    defaults and node parameter defaults, updated from the file's model, node, vehicle and
+    ``identify.*`` / ``map.*`` entries, then ``overrides`` (e.g. topic flags); the model
+    parameters validated.  ParameterError (one line, file and line) / OSError otherwise."""
+    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
+                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
+    from ..config.params_file import NODE_FILE_NAMES
+    params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
+    if path:
+        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+        params.update({k: v for k, v in found.items()
+                       if k in PARAMETERS or k in NODE_PARAMETERS
+                       or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
+    params.update(overrides or {})
+    params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
+    return params
 
 
 def check_outputs(options: dict, force: bool):

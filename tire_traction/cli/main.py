@@ -27,6 +27,8 @@ SUBCOMMANDS = {
     "params": ("tire_traction.cli.params", "list every parameter with its unit and range"),
     "season": ("tire_traction.cli.season",
                "score every bag of a season (local pool or Dask), cached, with a report"),
+    "map": ("tire_traction.cli.map",
+            "map a field from runs with GNSS position (GeoJSON, PNG, MCAP)"),
 }
 
 

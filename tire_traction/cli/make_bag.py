@@ -9,7 +9,9 @@ is measured and what is synthesised).
   ``config/mfwd_tractor.yaml``);
 * ``season``: a directory of small SYNTHETIC runs of two tractors on two fields over
   ``--days`` days, for ``tire-traction season`` (:mod:`tire_traction.synth.season`,
-  docs/season.md).
+  docs/season.md);
+* ``field``: ``bags/field_zones``, a SYNTHETIC ploughing run over a field with two soil zones,
+  GNSS position and velocity (:mod:`tire_traction.synth.field`; ``config/field_zones.yaml``).
 """
 
 import argparse
@@ -23,7 +25,8 @@ __all__ = ['main', 'KINDS']
 KINDS = {'plowing': (650, "the paper's table 2 plowing test (bags/plowing_u650)"),
          'mfwd': (4497, 'a synthetic MFWD tractor, four wheel joints (bags/mfwd_tractor)'),
          'season': (24, 'a synthetic season: a directory of small runs of two tractors on '
-                        'two fields (docs/season.md)')}
+                        'two fields (docs/season.md)'),
+         'field': (2323, 'a synthetic field with two soil zones and GNSS (bags/field_zones)')}
 
 
 def main(argv=None) -> int:
@@ -36,7 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument('--kind', choices=list(KINDS), default='plowing',
                     help='which bag: ' + '; '.join(f'{k} = {v[1]}' for k, v in KINDS.items()))
     ap.add_argument('--seed', type=int, default=None,
-                    help='random seed (default 650 for plowing, 4497 for mfwd)')
+                    help='random seed (default 650 for plowing, 4497 for mfwd, 2323 for '
+                    'field)')
     ap.add_argument('--rate', type=float, default=None,
                     help='plowing only: drawbar force rate [Hz] (default 50; wheel 50 Hz, '
                     'ground speed 20 Hz)')
@@ -60,10 +64,16 @@ def main(argv=None) -> int:
         size = sum(f.stat().st_size for f in out.rglob('*') if f.is_file())
         print(f'make-bag: wrote {out} ({len(bags)} bags, {size / 1e6:.2f} MB)')
         return 0
+    if args.kind != 'plowing' and args.rate is not None:
+        print('make-bag: --rate is for --kind plowing only', file=sys.stderr)
+        return 2
+    if args.kind == 'field':
+        from ..synth.field import build_run, write_bag
+        write_bag(build_run(seed), out)
+        size = sum(p.stat().st_size for p in out.iterdir())
+        print(f'make-bag: wrote {out} ({size / 1e6:.2f} MB)')
+        return 0
     if args.kind == 'mfwd':
-        if args.rate is not None:
-            print('make-bag: --rate is for --kind plowing only', file=sys.stderr)
-            return 2
         from ..synth.mfwd import build_run, write_bag
         run = build_run(seed)
     else:

@@ -34,6 +34,8 @@ name                                default    meaning
                                                compares [s]; 0 = the last period's mean
 ``advice.period_s``                 1.0        one advice (``~/optimal_slip``) per this
                                                much stamp time [s]
+``map.parameters``                  ``[c]``    ``tire-traction map``: identified per cell
+                                               (docs/field.md); not used by the node
 ==================================  =========  ==========================================
 """
 from __future__ import annotations
@@ -116,6 +118,10 @@ IDENTIFY_PARAMETERS: Dict[str, IdentifySpec] = {s.name: s for s in [
                  "one slip advice (~/optimal_slip, the slip advice status) per this much "
                  "stamp time of the inputs: the mean slip of each such period is compared",
                  (0.05, 3600.0)),
+    IdentifySpec("map.parameters", ("soil.cohesion_kpa",), list, "",
+                 "tire-traction map (docs/field.md): the soil parameters identified per map "
+                 "cell, the others held at their configured values (the node does not use "
+                 "it); empty = soil.cohesion_kpa"),
 ]}
 
 #: the same table in the NODE_PARAMETERS tuple form, for the node's declarations

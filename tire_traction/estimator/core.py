@@ -415,7 +415,8 @@ class EstimatorCore:
         if params.get("position_topic"):
             from .position import PositionWiring
             self._position = PositionWiring(
-                self, topics.get("position", self.params["position_topic"]),
+                self, (_Series, _at, _WAIT, _AFTER, _NONE),
+                topics.get("position", self.params["position_topic"]),
                 float(self.params["position_interpolation_span_s"]))
         self._init_soil(params)
 

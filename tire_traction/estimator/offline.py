@@ -165,8 +165,7 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
         if not writer.open():
             raise BagError(f"{out_dir}: cannot write the log ({writer.error})")
         ch: Dict[str, int] = {}
-        for key in topics:
-            ch[key] = writer.add_topic(topics[key], types[key])
+        ch_in = {key: writer.add_topic(topics[key], types[key]) for key in topics}
         out_topics = {}
         try:
             ident_s, advice_s = identify_settings(p)
@@ -215,7 +214,7 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
                 next_diag += period
             last_log[0] = log_ns if last_log[0] is None else max(last_log[0], log_ns)
             clock_s[0] = log_ns * 1e-9
-            writer.write(ch[key], data, log_ns)
+            writer.write(ch_in[key], data, log_ns)
             handler(data, log_ns)
             fed[topic] += 1
 

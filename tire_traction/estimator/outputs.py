@@ -155,10 +155,10 @@ def nav_sat_fix_packer(frame_id: str = "") -> Callable:
     -> bytes`` (``status.service`` 0; alignment relative to the payload: 2 for the uint16,
     8 for the doubles)."""
     fb = frame_id.encode() + b"\x00"
-    off = 4 + 4 + len(fb) + 1                  # payload offset after status.status
-    pad1 = off % 2
+    off = 4 + 4 + 4 + 4 + len(fb) + 1          # byte offset after status.status
+    pad1 = (off - 4) % 2                       # (alignment relative to the payload)
     off += pad1 + 2
-    pad2 = (-off) % 8
+    pad2 = (4 - off) % 8
     st = struct.Struct("<4siII%dsb%dxH%dx12dB" % (len(fb), pad1, pad2))
     enc = b"\x00\x01\x00\x00"
     g = 1_000_000_000

@@ -37,7 +37,6 @@ from typing import List, Optional
 
 from ..errors import SignalError
 from ..signals import NAV_SAT_FIX, make_decoder
-from .core import _AFTER, _NONE, _WAIT, _Series, _at
 from .outputs import LEVEL_OK, LEVEL_WARN, Status
 
 __all__ = ["PositionWiring"]
@@ -54,7 +53,10 @@ class PositionWiring:
     without one), ``last_problem``.
     """
 
-    def __init__(self, core, topic: str = "fix", span_s: float = 1.0):
+    def __init__(self, core, pairing, topic: str = "fix", span_s: float = 1.0):
+        # the core's own pairing rule, handed in (this module imports no core):
+        # (series class, at(series, t, tol, span), its three no-value sentinels)
+        _Series, self._at, self._no = pairing[0], pairing[1], pairing[2:]
         self.core = core
         self.topic = topic
         self._dec = make_decoder("position", NAV_SAT_FIX)
@@ -151,8 +153,8 @@ class PositionWiring:
     def _settle(self, t: int, rx: int) -> None:
         ser = self._series
         before = sum(ser.u)
-        v, _off = _at(ser, t, self.core._tol, self._span)
-        if v is _NONE or v is _WAIT or v is _AFTER:
+        v, _off = self._at(ser, t, self.core._tol, self._span)
+        if any(v is x for x in self._no):
             self.unmatched += 1
             return
         self.used += sum(ser.u) - before

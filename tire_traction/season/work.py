@@ -108,7 +108,8 @@ def _map_step(task, params):
 def _score(task: BagTask) -> dict:
     params = load_params(task.params)
     setup = tractor_setup(task.params)
-    opts = SimpleNamespace(**{**RUN_OPTION_DEFAULTS, **task.options})
+    # (params: topics, joints and radius left None come from the file, as the node reads it)
+    opts = SimpleNamespace(**{**RUN_OPTION_DEFAULTS, **task.options}, params=task.params)
     apply_tractor(opts, setup, task.given)
     cfg = segmentation_config(opts)
     topics = run_topics_for(run_topics(opts), setup)
