@@ -4,8 +4,8 @@ the package's writer): wheel JointState (with effort) at 50 Hz, load cell Wrench
 ``geometry_msgs/TwistWithCovarianceStamped`` in ENU (``heading_deg`` 90 = east, 270 = west),
 or ``TwistStamped`` with ``linear.x`` the forward speed (``velocity='twist'``).
 ``fix_offset_s``: the fixes stamped that much after the velocity (another receiver, or a
-separate fix epoch).  The tractor drives straight at ``speed`` with slip ``slip``; fixes listed in ``no_fix`` carry status -1
-and latitude = longitude = 0, as drivers publish them."""
+separate fix epoch).  The tractor drives straight at ``speed`` with slip ``slip``; fixes
+listed in ``no_fix`` carry status -1 and latitude = longitude = 0, as drivers publish them."""
 import math
 from pathlib import Path
 
