@@ -34,8 +34,9 @@ name                                default    meaning
                                                compares [s]; 0 = the last period's mean
 ``advice.period_s``                 1.0        one advice (``~/optimal_slip``) per this
                                                much stamp time [s]
-``map.parameters``                  ``[c]``    ``tire-traction map``: identified per cell
-                                               (docs/field.md); not used by the node
+``map.parameters``                  ``[]``     ``tire-traction map``: identified per cell
+                                               (docs/field.md; ``[]`` = c); not used by the
+                                               node
 ==================================  =========  ==========================================
 """
 from __future__ import annotations
@@ -118,7 +119,7 @@ IDENTIFY_PARAMETERS: Dict[str, IdentifySpec] = {s.name: s for s in [
                  "one slip advice (~/optimal_slip, the slip advice status) per this much "
                  "stamp time of the inputs: the mean slip of each such period is compared",
                  (0.05, 3600.0)),
-    IdentifySpec("map.parameters", ("soil.cohesion_kpa",), list, "",
+    IdentifySpec("map.parameters", (), list, "",
                  "tire-traction map (docs/field.md): the soil parameters identified per map "
                  "cell, the others held at their configured values (the node does not use "
                  "it); empty = soil.cohesion_kpa"),
