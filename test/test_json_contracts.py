@@ -51,7 +51,9 @@ RUNS = {
     'estimate': [['estimate', 'bags/plowing_u650', '--params', 'identify.yaml', '--out',
                   'plowing_u650_estimate', '--json', 'estimate.json', '--quiet'],
                  ['estimate', 'bags/mfwd_tractor', '--params', 'config/mfwd_tractor.yaml',
-                  '--out', 'mfwd_estimate', '--json', 'estimate_tractor.json', '--quiet']],
+                  '--out', 'mfwd_estimate', '--json', 'estimate_tractor.json', '--quiet'],
+                 ['estimate', 'bags/field_zones', '--params', 'config/field_zones.yaml',
+                  '--out', 'field_estimate', '--json', 'estimate_field.json', '--quiet']],
 }
 
 
@@ -69,7 +71,7 @@ def _run_all(work):
     """Run every command of RUNS in ``work`` (bags and config copied there first); return
     {output file name: (document name, parsed JSON)}."""
     from tire_traction.cli.main import main
-    for d in ('bags/plowing_u650', 'bags/mfwd_tractor', 'config'):
+    for d in ('bags/plowing_u650', 'bags/mfwd_tractor', 'bags/field_zones', 'config'):
         shutil.copytree(REPO / d, work / d)
     (work / 'identify.yaml').write_text(IDENTIFY)
     out = {}
@@ -140,7 +142,7 @@ def test_validate_names_the_place_and_the_fault():
                                                   r"'bag' is a required property "
                                                   rf"\(and {missing - 1} more\)"):
         schemas.validate(doc, 'estimate')
-    assert len(schemas.errors(doc, 'estimate')) == missing == 9     # one per missing key
+    assert len(schemas.errors(doc, 'estimate')) == missing == 10    # one per missing key
     doc = {'schema_version': 'one'}
     assert any(e.startswith('schema_version: ') for e in schemas.errors(doc, 'estimate'))
 

@@ -131,7 +131,10 @@ def _document(res, args) -> dict:
         "params": args.params, "inputs": dict(res.inputs), "outputs": dict(res.outputs),
         "model_error": (core.model_error or "no model") if core is not None
         and core.model is None else None,
-        "soil_identification": ident, "warnings": list(res.warnings)})
+        "soil_identification": ident,
+        "position": core._position.summary() if core is not None and core._position is not None
+        else None,
+        "warnings": list(res.warnings)})
 
 
 if __name__ == "__main__":

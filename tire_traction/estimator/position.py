@@ -73,6 +73,9 @@ class PositionWiring:
         self._no_fix_reported = 0
         self.last_rx = None
         self.last_fix = None           # the newest usable Fix
+        #: the first and the newest position given to an estimate: (stamp [ns], status,
+        #: latitude [deg], longitude [deg], altitude [m]), or None
+        self.first_position = self.last_position = None
         self._emit = core._emit.get("position")
         inner = core._out_slip
         self._inner = inner
@@ -164,7 +167,22 @@ class PositionWiring:
             i -= 1
         status, ctype = self._meta[ts[i]]
         self.positioned += 1
+        self.last_position = (t, status, v[0], v[1], v[2])
+        if self.first_position is None:
+            self.first_position = self.last_position
         self._emit(t, rx, status, v[0], v[1], v[2], v[3:12], ctype)
+
+    def summary(self) -> dict:
+        """The counters and the first / last position (``estimate --json``'s ``position``)."""
+        def fix(p):
+            return None if p is None else {"stamp_ns": p[0], "status": p[1],
+                                           "latitude_deg": p[2], "longitude_deg": p[3],
+                                           "altitude_m": p[4]}
+        return {"topic": self.topic, "received": self.received, "no_fix": self.no_fix,
+                "dropped_nonfinite": self.dropped_nonfinite,
+                "decode_errors": self.decode_errors, "positioned": self.positioned,
+                "unmatched": self.unmatched, "first": fix(self.first_position),
+                "last": fix(self.last_position)}
 
     def _prune(self) -> None:
         ts = self._series.t

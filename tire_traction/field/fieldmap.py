@@ -205,11 +205,9 @@ class FieldMap:
 
 
 def schema_version() -> int:
-    """The ``schema_version`` of map.geojson: the ``const`` of
-    ``tire_traction/schemas/map.schema.json``."""
-    import json
-    path = Path(__file__).resolve().parents[1] / "schemas" / "map.schema.json"
-    return int(json.loads(path.read_text())["properties"]["schema_version"]["const"])
+    """The ``schema_version`` of map.geojson (``tire_traction/schemas/map.schema.json``)."""
+    from ..schemas import version
+    return version("map")
 
 
 def _num(x) -> Optional[float]:
