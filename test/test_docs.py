@@ -87,9 +87,9 @@ EXTERNAL_FILES = {'set_parameters_callback.py'}
 #: a key's unit suffix (docs/json.md), not a private name
 UNIT_SUFFIXES = {'_n', '_kn', '_m', '_m2', '_m3', '_s', '_ns', '_m_s', '_kpa', '_deg',
                  '_percent', '_pct', '_hz', '_rad_s'}
-#: subcommands another page names before they land on main (issue 23's `map`, named by
-#: docs/season.md); each is checked as soon as it exists, and is to leave this set then
-PENDING_SUBCOMMANDS = {'map'}
+#: subcommands another page names before they land on main; each is checked as soon as it
+#: exists, and is to leave this set then (issue 23's `map` has landed)
+PENDING_SUBCOMMANDS = set()
 ROOTS = ('test', 'docs', 'tire_traction', 'bench', 'bags', 'config', 'launch', 'mutation',
          'resource')
 _SPAN = re.compile(r'(?<!`)`([^`\n]+(?:\n[^`\n]+)?)`(?!`)')
