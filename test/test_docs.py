@@ -229,6 +229,8 @@ def _name_problem(name, pkg):
     if re.search(r'\.(py|md|yaml|yml|json|mcap|db3|png|csv|toml|cfg|txt|xml|html|zstd|bash|sh)$',
                  name):
         return None                      # a file name: the path check's
+    if name.endswith('.*') and name.startswith('tire_traction'):
+        name = name[:-2]                 # `tire_traction.*`: the package, any name in it
     parts = name.split('.')
     if parts[0] == 'tire_traction':
         for i in range(len(parts), 0, -1):
@@ -551,7 +553,10 @@ def _command_problems(cmd, monkeypatch, full=True):
     if words[-1] in ('...', '…'):
         full = False                     # `ros2 run tire_traction replay BAG ...`
     head = words[0]
-    if head == 'make':
+    if any(re.fullmatch(r'[A-Z][A-Z_]*', w) for w in words[1:4] if not w.startswith('-')) \
+            and re.fullmatch(r'(\S*tire-traction|ros2 run tire_traction|make) [A-Z][A-Z_]*',
+                             ' '.join(words[:4 if head == 'ros2' else 2])):
+        return []                        # `tire-traction SUB ...`: the form, not a command
         targets = set(re.findall(r'^([\w-]+):', (REPO / 'Makefile').read_text(), re.M))
         wanted = [w for w in words[1:] if '=' not in w and not w.startswith('-')]
         return [f'make {t}: no such target' for t in wanted if t not in targets]
