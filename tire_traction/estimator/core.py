@@ -530,6 +530,11 @@ class EstimatorCore:
 
     def count_incompatible_qos(self, key: str, policy: str) -> None:
         """Count an incompatible-QoS event of input ``key`` (the policy that did not match)."""
+        if key == "position":
+            if self._position is not None:
+                q = self._position.incompatible_qos
+                q[policy] = q.get(policy, 0) + 1
+            return
         inp = self.inputs[INPUTS.index(key)]
         inp.incompatible_qos[policy] = inp.incompatible_qos.get(policy, 0) + 1
 

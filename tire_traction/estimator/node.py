@@ -32,6 +32,8 @@ __all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMET
            'make_executor', 'diagnostic_array']
 
 _LEVEL_BYTES = (b'\x00', b'\x01', b'\x02', b'\x03')
+#: the log channel key of the position input (the output ~/position has the key 'position')
+_IN_POSITION = 'input:position'
 
 
 def _ros_type(cls) -> str:
@@ -93,6 +95,8 @@ class TractionEstimator(Node):
         self._out_qos = out_qos
         # the topics, resolved in the node's namespace (relative defaults)
         topics = {k: self.resolve_topic_name(g(f'{k}_topic')) for k in INPUTS}
+        if g('position_topic'):            # the GNSS position (docs/field.md)
+            topics['position'] = self.resolve_topic_name(g('position_topic'))
         self._topics = topics
 
         # publishers, one per output (the tractor's too with vehicle.kind: tractor; those of
@@ -142,9 +146,14 @@ class TractionEstimator(Node):
         core = self.core
         now = self._now_ns
         self._subs = {}
-        for key, handler in (('wheel_speed', core.wheel), ('ground_speed', core.ground),
-                             ('drawbar_force', core.force)):
-            ch = self._ch.get(key, -1)
+        inputs = [('wheel_speed', core.wheel), ('ground_speed', core.ground),
+                  ('drawbar_force', core.force)]
+        if 'position' in topics:
+            from ..signals import NAV_SAT_FIX
+            types = {**types, 'position': NAV_SAT_FIX}
+            inputs.append(('position', core.position))
+        for key, handler in inputs:
+            ch = self._ch.get(_IN_POSITION if key == 'position' else key, -1)
             if w is not None and ch >= 0:
                 def cb(raw, _h=handler, _ch=ch, _w=w.write):
                     t = now()
@@ -174,12 +183,15 @@ class TractionEstimator(Node):
     # ------------------------------------------------------------------ identify, advice
     @staticmethod
     def _features(params) -> List[str]:
-        """The optional output features enabled by ``params``: 'identify', 'advice'."""
+        """The optional output features enabled by ``params``: 'identify', 'advice', and
+        'position' (``~/position``) with a ``position_topic``."""
+        pos = ['position'] if params.get('position_topic') else []
         try:
             ident, advice = identify_settings(params)
         except ParameterError:
-            return []
-        return [f for f, on in (('identify', ident.enabled), ('advice', advice.enabled)) if on]
+            return pos
+        return [f for f, on in (('identify', ident.enabled), ('advice', advice.enabled))
+                if on] + pos
 
     def _feature_emitter(self, key: str, pack):
         """Emitter of an optional output (``~/soil_estimate``, ``~/optimal_slip``): its
@@ -535,6 +547,10 @@ class TractionEstimator(Node):
                  'drawbar_force': 'geometry_msgs/msg/WrenchStamped'}
         for key in INPUTS:
             self._ch[key] = w.add_topic(topics[key], types[key], qos=self._in_qos)
+        if 'position' in topics:
+            from ..signals import NAV_SAT_FIX
+            self._ch[_IN_POSITION] = w.add_topic(topics['position'], NAV_SAT_FIX,
+                                                 qos=self._in_qos)
         for key, pub in self._pubs.items():
             self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
                                         qos=self._out_qos)

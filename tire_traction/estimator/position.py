@@ -27,7 +27,7 @@ The core hooks this in only when ``position_topic`` is set (the node: default ``
 ``tire-traction estimate``: when the bag has that topic): it wraps the core's slip emitter
 (an instance attribute, as :mod:`.soil` does), so without a position input the per-message
 path is the one it always was.  The ``input position`` diagnostic status appears once a
-fix message has been received.
+fix message has been received (or a publisher's QoS was incompatible).
 """
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ from typing import List, Optional
 
 from ..errors import SignalError
 from ..signals import NAV_SAT_FIX, make_decoder
-from .outputs import LEVEL_OK, LEVEL_WARN, Status
+from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
 
 __all__ = ["PositionWiring"]
 
@@ -70,6 +70,7 @@ class PositionWiring:
         self.decode_errors = self.duplicates = self.out_of_order = self.stamp_resets = 0
         self.positioned = self.unmatched = 0
         self.last_problem = ""
+        self.incompatible_qos = {}     # policy -> events (the node's subscription)
         self._no_fix_reported = 0
         self.last_rx = None
         self.last_fix = None           # the newest usable Fix
@@ -216,8 +217,14 @@ class PositionWiring:
     def statuses(self) -> List[Status]:
         """``input position`` once a fix message has arrived (none before): WARN when
         messages without fix came since the last report, or no usable fix at all."""
+        q = self.incompatible_qos
         if not self.received:
-            return []
+            if not q:
+                return []
+            pol = ", ".join(f"{k} ({n}×)" for k, n in q.items())
+            return [Status("input position", LEVEL_ERROR, "no message: a publisher's QoS is "
+                           f"incompatible ({pol})", [("topic", self.topic),
+                                                     ("incompatible_qos", sum(q.values()))])]
         level, msg = LEVEL_OK, "ok"
         good = self.received - self.no_fix - self.decode_errors - self.dropped_nonfinite
         fresh = self.no_fix - self._no_fix_reported
@@ -235,5 +242,6 @@ class PositionWiring:
                 ("out_of_order", self.out_of_order), ("stamp_resets", self.stamp_resets),
                 ("positioned", self.positioned), ("unmatched", self.unmatched),
                 ("last_status", f.status if f is not None else ""),
-                ("last_problem", self.last_problem)]
+                ("last_problem", self.last_problem),
+                ("incompatible_qos", sum(q.values()))]
         return [Status("input position", level, msg, vals)]
