@@ -47,7 +47,7 @@ os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
 NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve',
          'replay_rate', 'replay_memory', 'logger_rate', 'estimate_rate', 'tractor_cost',
-         'load_table_error', 'identify_cost')
+         'load_table_error', 'identify_cost', 'startup')
 
 START_NS = 1_700_000_000 * 1_000_000_000
 OMEGA = 2.5                     # rad/s
@@ -1530,6 +1530,94 @@ def bench_identify_cost(cfg):
     return run(cfg, cpu_trial=cpu_trial)
 
 
+# ---------------------------------------------------------------- start-up (issue 22)
+#: the baseline of the start-up line: a bare rclpy node with the estimator's three input
+#: subscriptions (raw CDR, sensor-data QoS), spun until SIGINT
+BARE_SUBSCRIBER = """
+import rclpy
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node('bare_subscriber')
+for topic, typ in (('wheel_speed', JointState), ('ground_speed', TwistStamped),
+                   ('drawbar_force', WrenchStamped)):
+    node.create_subscription(typ, topic, lambda raw: None, qos_profile_sensor_data, raw=True)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
+def startup_trial(argv, env, timeout=60.0) -> float:
+    """Seconds from the exec of ``argv`` until a publisher on ``/wheel_speed`` in this
+    process sees its subscription (``get_subscription_count``, polled every 1 ms).  A fresh
+    participant per trial: a killed process's subscription stays in an old participant's
+    graph for seconds (measured) and would count at once."""
+    import rclpy
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('startup_probe', context=ctx)
+    pub = node.create_publisher(JointState, '/wheel_speed', 10)
+    try:
+        t0 = time.perf_counter()
+        p = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+        try:
+            while pub.get_subscription_count() == 0:
+                if time.perf_counter() - t0 > timeout or p.poll() is not None:
+                    raise RuntimeError(f'{argv[1:4]}: never subscribed (exit {p.poll()})')
+                time.sleep(0.001)
+            return time.perf_counter() - t0
+        finally:
+            p.send_signal(2)
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def bench_startup(cfg):
+    """Exec -> subscription matched: the estimator (logging on, default parameters) against a
+    bare rclpy node with the same three subscriptions, interleaved trial by trial (who goes
+    first alternates), median of the per-trial ratios."""
+    env = _child_env()
+    logs = cfg.tmp / 'startup_logs'
+    cmds = {'estimator': [sys.executable, '-m', 'tire_traction.estimator', '--ros-args',
+                          '-p', f'log_dir:={logs}'],
+            'bare': [sys.executable, '-c', BARE_SUBSCRIBER]}
+    n = 2 * cfg.repeats + 1
+    got = {k: [] for k in cmds}
+    ratios = []
+    for rep in range(n):
+        order = ('bare', 'estimator') if rep % 2 == 0 else ('estimator', 'bare')
+        for k in order:
+            got[k].append(startup_trial(cmds[k], env))
+        ratios.append(got['estimator'][-1] / got['bare'][-1])
+        print(f'    trial {rep + 1}: estimator {got["estimator"][-1]:.3f} s, bare '
+              f'{got["bare"][-1]:.3f} s, ratio {ratios[-1]:.2f}', flush=True)
+    shutil.rmtree(logs, ignore_errors=True)
+    ratio = median(ratios)
+    best = {k: min(v) for k, v in got.items()}
+    return [dict(name='startup', what='estimator (python -m tire_traction.estimator, logging '
+                 'on): exec until a publisher sees its /wheel_speed subscription, median of '
+                 f'{n} trials; fastest {best["estimator"]:.3f} s against {best["bare"]:.3f} s '
+                 '(Fast DDS discovery adds ~3 s, its heartbeat period, to a random share of the '
+                 'trials of either side: judge the median ratio)',
+                 value=median(got['estimator']), unit='s', baseline=median(got['bare']),
+                 baseline_what='bare rclpy node with the same three raw sensor-data '
+                 'subscriptions, interleaved trial by trial',
+                 ratio=ratio, target='<= 1.5', passed=ratio <= 1.5,
+                 samples=dict(estimator=got['estimator'], bare=got['bare'], ratios=ratios))]
+
+
 BENCHES = {
     'model_eval': bench_model_eval,
     'contact_solve': bench_contact_solve,
@@ -1543,6 +1631,7 @@ BENCHES = {
     'tractor_cost': bench_tractor_cost,
     'load_table_error': bench_load_table_error,
     'identify_cost': bench_identify_cost,
+    'startup': bench_startup,
 }
 
 

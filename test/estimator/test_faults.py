@@ -259,4 +259,159 @@ def test_node_never_reuses_a_log_dir(ros, tmp_path):
     assert (logs / 'notes.txt').read_text() == 'keep'
 
 
+# ------------------------------------------------------------------ start-up refusals
+NAN_FILE = '/**:\n  ros__parameters:\n    soil.k: 55.0\n    rolling_radius_m: .nan\n'
+JOINTS_FILE = ('/**:\n  ros__parameters:\n    vehicle.kind: tractor\n'
+               '    axle.rear.joints: rear_left\n')
+OTHER_NODE_FILE = '/some_other_node:\n  ros__parameters:\n    soil.k: 55.0\n'
+DUPLICATE_FILE = '/**:\n  ros__parameters:\n    soil:\n      k: 55.0\n      k: 56.0\n'
+NS_FILE = '/tractor1/tire_traction_estimator:\n  ros__parameters:\n    qos_depth: 0\n'
+#: (case, extra --ros-args, params file content or None, the one stderr line after
+#: 'tire_traction_estimator: error: ' -- F is the params file's path)
+START_UP_REFUSALS = [
+    ('string for a double', ['-p', 'soil.k:=abc'], None,
+     "parameter soil.k = 'abc' is a string, expected a floating-point number "
+     '(-p soil.k:=abc)'),
+    ('zero rolling radius', ['-p', 'rolling_radius_m:=0.0'], None,
+     'parameter rolling_radius_m = 0.0 is out of range [0.001, 10] (-p rolling_radius_m:=0.0)'),
+    ('fraction for an integer', ['-p', 'smoothing_window:=2.5'], None,
+     'parameter smoothing_window = 2.5 is a floating-point number, expected an integer '
+     '(-p smoothing_window:=2.5)'),
+    ('zero QoS depth', ['-p', 'qos_depth:=0'], None,
+     'parameter qos_depth = 0 is out of range [1, 5000] (-p qos_depth:=0)'),
+    ('use_sim_time not a bool', ['-p', 'use_sim_time:=maybe'], None,
+     "parameter use_sim_time = 'maybe' is a string, expected a bool (true or false) "
+     '(-p use_sim_time:=maybe)'),
+    ('model kind not a choice', ['-p', 'model.kind:=bogus'], None,
+     "parameter model.kind = 'bogus' is not allowed: one of 'semi_empirical', 'constant', "
+     "'elliptic', 'brixius', 'wismer_luth' (-p model.kind:=bogus)"),
+    ('deformation not a choice', ['-p', 'model.deformation:=bogus'], None,
+     "parameter model.deformation = 'bogus' is not allowed: one of 'constant', 'elliptic' "
+     '(-p model.deformation:=bogus)'),
+    ('NaN in a params file', [], NAN_FILE,
+     'parameter rolling_radius_m = nan is out of range [0.001, 10] (params file F line 4)'),
+    ('joints as a string', [], JOINTS_FILE,
+     "parameter axle.rear.joints = 'rear_left' is a string, expected a list of strings "
+     '(params file F line 4)'),
+    ('no section for the node', [], OTHER_NODE_FILE,
+     "params file F: no '/**' section and no 'tire_traction_estimator' or "
+     "'/tire_traction_estimator' section (found: /some_other_node)"),
+    ('duplicate key', [], DUPLICATE_FILE, "params file F line 5: duplicate key 'k' (first on "
+                                          'line 4)'),
+    # the section of the namespaced node applies (its bad value is found, with its line) ...
+    ('namespaced node section', ['-r', '__ns:=/tractor1'], NS_FILE,
+     'parameter qos_depth = 0 is out of range [1, 5000] (params file F line 3)'),
+    # ... and is no section for the node in the root namespace
+    ('section of another namespace', [], NS_FILE,
+     "params file F: no '/**' section and no 'tire_traction_estimator' or "
+     "'/tire_traction_estimator' section (found: /tractor1/tire_traction_estimator)"),
+]
+
+
+@pytest.mark.parametrize('case, args, content, expected', START_UP_REFUSALS,
+                         ids=[c[0] for c in START_UP_REFUSALS])
+def test_node_start_up_refusal_is_one_line_exit_2_nothing_started(ros_env, tmp_path, case,
+                                                                  args, content, expected):
+    """Each bad start-up input (issue 21): exit 2, exactly one line on stderr (no rclpy
+    log line, no traceback) naming the parameter and where its value came from, and the
+    node not started: no log directory was created."""
+    extra = list(args)
+    if content is not None:
+        f = tmp_path / 'params.yaml'
+        f.write_text(content)
+        extra += ['--params-file', str(f)]
+        expected = expected.replace(' F', f' {f}')
+    logs = tmp_path / 'logs'
+    r = subprocess.run(
+        [sys.executable, '-m', 'tire_traction.estimator', '--ros-args',
+         '-p', f'log_dir:={logs}', *extra],
+        env=_env(), capture_output=True, text=True, timeout=60, cwd=str(tmp_path))
+    assert r.returncode == 2, (case, r.stdout, r.stderr)
+    assert r.stderr.splitlines() == [f'tire_traction_estimator: error: {expected}'], case
+    assert not r.stdout.strip(), r.stdout
+    assert not logs.exists(), case
+
+
+def test_every_double_parameter_has_finite_bounds():
+    """The node's NaN / inf refusal is rclpy's range check (a comparison with NaN is
+    false): it holds only while every double parameter has a lower and an upper bound."""
+    from tire_traction.config import IDENTIFY_NODE_TABLE, NODE_PARAMETERS, VEHICLE_PARAMETERS
+    for name, spec in tparams.PARAMETERS.items():
+        if spec.type is float:
+            assert math.isfinite(spec.min_value) and math.isfinite(spec.max_value), name
+    for name, spec in VEHICLE_PARAMETERS.items():
+        if spec.type == 'double':
+            assert math.isfinite(spec.min_value) and math.isfinite(spec.max_value), name
+    for name, (default, _t, rng, _ro, _c) in {**NODE_PARAMETERS, **IDENTIFY_NODE_TABLE}.items():
+        if isinstance(default, float):
+            assert rng and all(math.isfinite(x) for x in rng), name
+
+
+def test_node_start_up_refusals_in_process(ros):
+    """The same refusals from the constructor (``parameter_overrides``): a
+    ConfigurationError naming the parameter, the node destroyed."""
+    cases = [(Parameter('smoothing_window', value=2.5), 'smoothing_window'),
+             (Parameter('model.kind', value='bogus'), 'model.kind'),
+             (Parameter('axle.rear.joints', value='rear_left'), 'axle.rear.joints'),
+             (Parameter('use_sim_time', value='maybe'), 'use_sim_time')]
+    for p, name in cases:
+        with pytest.raises(ConfigurationError) as e:
+            TractionEstimator(context=ros.context, parameter_overrides=[
+                Parameter('log_enabled', value=False), p])
+        assert e.value.name == name and f'parameter {name} = ' in str(e.value)
+
+
 # ------------------------------------------------------------------ bag metadata
+# metadata.yaml that does not hold what rosbag2 writes: a warning naming the file and the
+# field in words (not "'NoneType' object is not subscriptable"), the storage files read
+BROKEN_METADATA = [
+    ('section null', 'rosbag2_bagfile_information:\n',
+     "no 'rosbag2_bagfile_information' mapping at the top level"),
+    ('topics a mapping', 'rosbag2_bagfile_information:\n  topics_with_message_count:\n'
+     '    a: 1\n', "rosbag2_bagfile_information.topics_with_message_count: {'a': 1} is not a list"),
+    ('topic_metadata null', 'rosbag2_bagfile_information:\n  topics_with_message_count:\n'
+     '    - topic_metadata:\n      message_count: 3\n',
+     'rosbag2_bagfile_information.topics_with_message_count[0].topic_metadata: missing'),
+    ('no type', 'rosbag2_bagfile_information:\n  topics_with_message_count:\n'
+     '    - topic_metadata: {name: /ground_speed}\n',
+     'rosbag2_bagfile_information.topics_with_message_count[0].topic_metadata.type: missing'),
+    ('count not a number', 'rosbag2_bagfile_information:\n  topics_with_message_count:\n'
+     '    - topic_metadata: {name: /g, type: geometry_msgs/msg/TwistStamped}\n'
+     '      message_count: many\n',
+     "rosbag2_bagfile_information.topics_with_message_count[0].message_count: 'many' is not "
+     'an integer'),
+    ('files not a list', 'rosbag2_bagfile_information:\n  relative_file_paths: 5\n',
+     'rosbag2_bagfile_information.relative_file_paths: 5 is not a list'),
+    ('version a list', 'rosbag2_bagfile_information:\n  version: [9]\n',
+     'rosbag2_bagfile_information.version: [9] is not an integer'),
+    ('malformed', 'rosbag2_bagfile_information:\n  version: 9\n   storage: [mcap\n',
+     'malformed YAML line 3: '),
+    ('not utf-8', b'rosbag2_bagfile_information:\n  storage_identifier: mc\xe1p\n',
+     'not UTF-8 text (byte 0xe1 at offset 53, line 2)'),   # 29 + 24 bytes before it
+]
+
+
+@pytest.mark.parametrize('case, content, words', BROKEN_METADATA,
+                         ids=[c[0] for c in BROKEN_METADATA])
+def test_broken_metadata_is_named_in_words_and_the_bag_still_reads(tmp_path, case, content,
+                                                                   words):
+    from rclpy.serialization import serialize_message
+    from tire_traction.bagio import BagReader
+    from tire_traction.bagio.writer import BagWriter
+    bag = tmp_path / 'bag'
+    with BagWriter(path=str(bag)) as w:
+        ch = w.add_topic('/ground_speed', 'geometry_msgs/msg/TwistStamped')
+        for i in range(5):
+            w.write(ch, serialize_message(twist(10 * S + i * S, 1.0)), 10 * S + i * S)
+    meta = bag / 'metadata.yaml'
+    (meta.write_bytes if isinstance(content, bytes) else meta.write_text)(content)
+    with BagReader(str(bag)) as r:
+        n = sum(1 for _ in r.messages(['/ground_speed']))
+        warnings = list(r.warnings)
+    assert n == 5
+    hits = [x for x in warnings if str(meta) in x]
+    assert len(hits) == 1, warnings
+    assert hits[0].startswith(f'{meta}: unreadable: {words}'), hits[0]
+    assert hits[0].endswith('; reading the storage files found in it'), hits[0]
+    for internal in ('object is not', 'indices', 'NoneType', 'Error'):
+        assert internal not in hits[0], hits[0]

@@ -156,31 +156,89 @@ def _merge(sources) -> Iterator[RawMessage]:
 
 
 # ----------------------------------------------------------------------------- metadata
+class _MetadataError(ValueError):
+    """metadata.yaml does not hold what rosbag2 writes there (the message names the field)."""
+
+
+def _field(node, key: str, where: str, kind, default=None):
+    """``node[key]`` checked to be a ``kind`` (None or missing: ``default``)."""
+    value = node.get(key) if isinstance(node, dict) else None
+    if value is None:
+        return default
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, (int, str)):
+            raise _MetadataError(f'{where}{key}: {value!r} is not an integer')
+        try:
+            return int(value)
+        except ValueError:
+            raise _MetadataError(f'{where}{key}: {value!r} is not an integer') from None
+    if not isinstance(value, kind):
+        names = {list: 'a list', dict: 'a mapping', str: 'a string'}
+        raise _MetadataError(f'{where}{key}: {value!r} is not {names.get(kind, kind.__name__)}')
+    return value
+
+
+def _parse_metadata(text: str) -> dict:
+    """The fields of a metadata.yaml this reader uses, or :class:`_MetadataError` naming the
+    field (and the line of a YAML error)."""
+    import yaml
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' line {mark.line + 1}' if mark is not None else ''
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise _MetadataError(f'malformed YAML{where}: {problem}') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise _MetadataError("no 'rosbag2_bagfile_information' mapping at the top level")
+    w = 'rosbag2_bagfile_information.'
+    topics = {}
+    for i, t in enumerate(_field(info, 'topics_with_message_count', w, list, [])):
+        at = f'{w}topics_with_message_count[{i}].'
+        tm = _field(t, 'topic_metadata', at, dict)
+        if not isinstance(t, dict) or tm is None:
+            raise _MetadataError(f'{at}topic_metadata: missing')
+        name = _field(tm, 'name', f'{at}topic_metadata.', str)
+        typ = _field(tm, 'type', f'{at}topic_metadata.', str)
+        if not name or not typ:
+            raise _MetadataError(f'{at}topic_metadata.{"type" if name else "name"}: missing')
+        fmt = _field(tm, 'serialization_format', f'{at}topic_metadata.', str, '') or 'cdr'
+        topics[name] = TopicInfo(name, typ, _field(t, 'message_count', at, int, 0), fmt)
+    files = _field(info, 'relative_file_paths', w, list, [])
+    for i, f in enumerate(files):
+        if not isinstance(f, str):
+            raise _MetadataError(f'{w}relative_file_paths[{i}]: {f!r} is not a file name')
+    return {
+        'version': _field(info, 'version', w, int, 0),
+        'storage': _field(info, 'storage_identifier', w, str, ''),
+        'files': list(files),
+        'count': _field(info, 'message_count', w, int, 0),
+        'topics': topics,
+        'compression_mode': _field(info, 'compression_mode', w, str, ''),
+        'compression_format': _field(info, 'compression_format', w, str, ''),
+    }
+
+
 def _read_metadata(path: Path):
-    """Parse metadata.yaml; return (info dict or None, warning or None)."""
+    """Parse metadata.yaml; return (info dict or None, warning or None).  A metadata.yaml
+    that cannot be used is a warning naming the file and the field (the storage files found
+    in the directory are read instead)."""
     meta = path / 'metadata.yaml'
     if not meta.exists():
         return None, f'{path}: metadata.yaml missing; reading the storage files found in it'
     try:
-        import yaml
-        doc = yaml.safe_load(meta.read_text())
-        info = doc['rosbag2_bagfile_information']
-        topics = {}
-        for t in info.get('topics_with_message_count') or []:
-            tm = t['topic_metadata']
-            topics[tm['name']] = TopicInfo(tm['name'], tm['type'], int(t.get('message_count', 0)),
-                                           tm.get('serialization_format', 'cdr') or 'cdr')
-        return {
-            'version': int(info.get('version', 0) or 0),
-            'storage': info.get('storage_identifier', ''),
-            'files': [str(f) for f in info.get('relative_file_paths') or []],
-            'count': int(info.get('message_count', 0) or 0),
-            'topics': topics,
-            'compression_mode': str(info.get('compression_mode', '') or ''),
-            'compression_format': str(info.get('compression_format', '') or ''),
-        }, None
-    except Exception as exc:  # malformed metadata: read the storage files anyway
-        return None, f'{meta}: unreadable ({exc}); reading the storage files found in it'
+        raw = meta.read_bytes()
+        return _parse_metadata(raw.decode('utf-8')), None
+    except OSError as exc:
+        why = f'cannot be read ({exc.strerror or exc})'
+    except UnicodeDecodeError as exc:
+        line = raw.count(b'\n', 0, exc.start) + 1
+        why = (f'not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}, line '
+               f'{line})')
+    except _MetadataError as exc:
+        why = str(exc)
+    return None, f'{meta}: unreadable: {why}; reading the storage files found in it'
 
 
 def _natural_key(path: Path):

@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         from tire_traction.cli import play
         t0 = time.monotonic()
         prc = play.main([a.bag, '--rate', str(a.rate), '--clock', '--wait-subscribers', '1',
-                         '--wait-timeout', '30', '--qos-depth', '5000'])
+                         '--wait-timeout', '30', '--qos-depth', '5000'], nested=True)
         if prc != 0:
             print('demo: error: play failed', file=sys.stderr)
             return 1

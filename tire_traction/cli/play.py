@@ -4,15 +4,28 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import List
 
-from .common import strip_ros_args
+from .common import error, strip_ros_args
 
 __all__ = ['main']
 
 
+class OptionError(ValueError):
+    """An option value outside its range (one line: the option, the value, the range)."""
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
 def parse(argv: List[str]) -> argparse.Namespace:
+    """The options; :class:`OptionError` for a value outside its range."""
     p = argparse.ArgumentParser(
         prog='play', description='Publish the messages of a rosbag2 directory or .mcap file on '
         'their topics with their recorded timing (tire_traction bag player; no ros2cli needed).')
@@ -39,28 +52,42 @@ def parse(argv: List[str]) -> argparse.Namespace:
                    help='seconds to wait for --wait-subscribers (default 10)')
     p.add_argument('--quiet', action='store_true', help='no summary line')
     a = p.parse_args(argv)
-    if str(a.rate).lower() == 'max':
-        a.rate = 0.0
-    else:
-        try:
-            a.rate = float(a.rate)
-        except ValueError:
-            p.error(f"--rate: {a.rate!r} is not a number or 'max'")
-        if not a.rate >= 0.0:
-            p.error('--rate must be >= 0')
-    if a.qos_depth < 1 or a.batch < 1:
-        p.error('--qos-depth and --batch must be >= 1')
+    raw, a.rate = a.rate, 0.0 if str(a.rate).lower() == 'max' else _float(a.rate)
+    checks = (
+        ('--rate', raw, a.rate is not None and 0.0 <= a.rate < math.inf,
+         "a finite number >= 0 or 'max' (0 = max)"),
+        ('--qos-depth', a.qos_depth, 1 <= a.qos_depth <= 5000,
+         'an integer in [1, 5000] (Fast DDS keeps at most 5000)'),
+        ('--batch', a.batch, a.batch >= 1, 'an integer >= 1'),
+        ('--max-msgs-per-s', a.max_msgs_per_s, 0.0 < a.max_msgs_per_s < math.inf,
+         'a finite number > 0 [msg/s]'),
+        ('--wait-subscribers', a.wait_subscribers, a.wait_subscribers >= 0, 'an integer >= 0'),
+        ('--wait-timeout', a.wait_timeout, 0.0 <= a.wait_timeout < math.inf,
+         'a finite number >= 0 [s]'))
+    for option, value, ok, what in checks:
+        if not ok:
+            raise OptionError(f'{option}: {str(value)!r} is not {what}')
     if a.topics is not None:
         from ..analysis.runs import resolve_topic
         a.topics = list(dict.fromkeys(resolve_topic(t, a.namespace) for t in a.topics))
     return a
 
 
-def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    a = parse(strip_ros_args(argv))
-    from ..playback.player import run
-    return run(a, ['play'] + argv)
+def main(argv=None, nested: bool = False) -> int:
+    """Play; 0 when done or stopped by SIGINT / SIGTERM (handled from the start, as the
+    estimator node does), 2 on a bad option (one line naming it and its range) or bag.
+    ``nested``: called by another command (the demo), which gets the signal after the
+    player has stopped."""
+    from ..playback.player import StopSignals, run
+    with StopSignals(nested) as stop:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        try:
+            a = parse(strip_ros_args(argv))
+        except OptionError as exc:
+            return error('play', exc)
+        if stop():
+            return 0
+        return run(a, ['play'] + argv, stop)
 
 
 if __name__ == '__main__':

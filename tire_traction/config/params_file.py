@@ -20,6 +20,7 @@ from ..errors import ParameterError
 from .identify import IDENTIFY_PARAMETERS
 from .node import NODE_NAME, NODE_PARAMETERS
 from .parameters import PARAMETERS, unknown_message
+from .params_yaml import check_names_once, key_lines, read_params_yaml, require_node_section
 from .vehicle import VEHICLE_PARAMETERS
 
 __all__ = ["flatten", "load_params_file", "model_parameters_from_file", "read_params_yaml",
@@ -57,20 +58,28 @@ def load_params_file(path: str | Path, node_name: str | None = None, *,
     """
     path = Path(path)
     data, doc = read_params_yaml(path)
-    lines = _key_lines(doc)
-    sections = [k for k in ("/**", node_name, f"/{node_name}" if node_name else None) if k]
+    lines = key_lines(doc)
+    fqn = f"/{node_name}" if node_name else "/**"
+    sections = ([k for k in data if str(k) == "/**"] if node_name is None else
+                require_node_section(path, data, fqn, (node_name,)))
     found: dict[str, Any] = {}
-    matched = False
+    if not sections:
+        raise ParameterError(f"params file {path}: no '/**' section "
+                             f"(found: {', '.join(map(str, data))})")
     for section in sections:
-        body = data.get(section)
-        if body is None:
-            continue
-        matched = True
+        body = data[section]
         if not isinstance(body, dict) or "ros__parameters" not in body:
             raise ParameterError(
                 f"params file {path} line {lines.get((section,), '?')}: section {section!r} "
                 f"has no 'ros__parameters'")
-        for name, value in flatten(body["ros__parameters"] or {}).items():
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, dict):
+            raise ParameterError(
+                f"params file {path} line {lines.get((section, 'ros__parameters'), '?')}: "
+                f"'ros__parameters' of section {section!r} is not a mapping")
+        flat = flatten(params)
+        check_names_once(path, section, params, lines)
+        for name, value in flat.items():
             if name not in PARAMETERS and (known is None or name not in known):
                 line = lines.get((section, "ros__parameters", *name.split(".")), None)
                 if line is None:
@@ -79,11 +88,6 @@ def load_params_file(path: str | Path, node_name: str | None = None, *,
                     f"params file {path} line {line}: "
                     f"{unknown_message(name, list(PARAMETERS) + list(known or ()))}", name)
             found[name] = value
-    if not matched:
-        raise ParameterError(
-            f"params file {path}: no '/**' section"
-            + (f" and no {node_name!r} section" if node_name else "")
-            + f" (found: {', '.join(map(str, data))})")
     return found
 
 
@@ -112,47 +116,3 @@ def identify_parameters_from_file(path: str | Path) -> dict[str, Any]:
     :func:`model_parameters_from_file`."""
     found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
     return {k: v for k, v in found.items() if k in IDENTIFY_PARAMETERS}
-
-
-def read_params_yaml(path: str | Path):
-    """Read a params YAML file: ``(data, composed document)``; :class:`ParameterError`
-    naming the file (and the line) when it is unreadable, malformed or not a mapping."""
-    import yaml
-
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read params file {path}: {exc.strerror or exc}") from None
-    try:
-        doc = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ParameterError(f"params file {path}{where}: malformed YAML: {problem}") from None
-    if not isinstance(data, dict):
-        raise ParameterError(
-            f"params file {path}: expected '/**: ros__parameters: ...' at the top level")
-    return data, doc
-
-
-def _key_lines(node, prefix=()) -> dict[tuple, int]:
-    """Map key paths of a composed YAML document to 1-based line numbers."""
-    import yaml
-
-    out: dict[tuple, int] = {}
-    if isinstance(node, yaml.MappingNode):
-        for knode, vnode in node.value:
-            key = knode.value
-            parts = tuple(str(key).split(".")) if prefix[-1:] == ("ros__parameters",) or (
-                len(prefix) > 2) else (str(key),)
-            path = prefix + parts
-            out[path] = knode.start_mark.line + 1
-            if len(parts) > 1:
-                out[prefix + (str(key),)] = knode.start_mark.line + 1
-            out.update(_key_lines(vnode, path))
-    return out
-
-

@@ -83,15 +83,14 @@ from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_
                       build_model, build_tractor, identify_defaults, identify_settings,
                       is_tractor, validate, validate_vehicle)
 from ..errors import ConfigurationError, ModelError, ParameterError, SignalError
-from ..signals import (GROUND_SPEED_TYPES, JOINT_STATE, TWIST_STAMPED, WheelGroups,
-                       make_decoder)
+from ..signals import WheelGroups, make_decoder
+from .inputs import INPUTS, input_types
 from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, Status
 
 __all__ = ["EstimatorCore", "CoreSettings", "Proposal", "INPUTS", "LIVE_NODE_PARAMETERS",
            "READ_ONLY_VEHICLE_PARAMETERS"]
 
 #: input key -> signal
-INPUTS = ("wheel_speed", "ground_speed", "drawbar_force")
 _WHEEL, _GROUND, _FORCE = 0, 1, 2
 
 #: node parameters the core applies live (the others need a restart)
@@ -350,10 +349,8 @@ class EstimatorCore:
         self.tractor = None
         topics = topics or {}
         self.inputs = [_Input(k, topics.get(k, k), now) for k in INPUTS]
-        wtype = TWIST_STAMPED if s.wheel_type == "twist" else JOINT_STATE
-        gtype = GROUND_SPEED_TYPES[s.ground_type]
-        self.input_types = {"wheel_speed": wtype, "ground_speed": gtype,
-                            "drawbar_force": "geometry_msgs/msg/WrenchStamped"}
+        self.input_types = input_types(self.params)
+        wtype, gtype = self.input_types["wheel_speed"], self.input_types["ground_speed"]
         if self.tractor_mode:
             self._groups = self._tractor_groups(s)
         else:

@@ -10,9 +10,11 @@ docs/node.md.  ``main()`` is :mod:`tire_traction.estimator.main`.
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import os
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Optional
 
@@ -20,13 +22,9 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..config import (IDENTIFY_NODE_TABLE, IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS,
-                      PARAMETERS, ROS_STANDARD_PARAMETERS, VEHICLE_PARAMETERS,
-                      identify_settings, is_tractor, load_params_file, read_params_yaml,
-                      unknown_message)
+from ..config.node import NODE_NAME, NODE_PARAMETERS
 from ..errors import ConfigurationError, ModelError, ParameterError
-from .core import INPUTS, EstimatorCore
-from .outputs import OUTPUTS, make_emitters, make_packers, outputs_for
+from .inputs import INPUTS, input_types
 
 __all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMETERS',
            'make_executor', 'diagnostic_array']
@@ -34,6 +32,13 @@ __all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMET
 _LEVEL_BYTES = (b'\x00', b'\x01', b'\x02', b'\x03')
 #: the log channel key of the position input (the output ~/position has the key 'position')
 _IN_POSITION = 'input:position'
+#: ROS parameter type names, for the refusals
+_TYPE_WORDS = {Parameter.Type.BOOL: 'a bool (true or false)', Parameter.Type.INTEGER: 'an integer',
+               Parameter.Type.DOUBLE: 'a floating-point number', Parameter.Type.STRING: 'a string',
+               Parameter.Type.STRING_ARRAY: 'a list of strings',
+               Parameter.Type.NOT_SET: 'not set'}
+#: inputs queued at start-up before the oldest is dropped (about 30 s of 3 x 1 kHz)
+INTAKE_LIMIT = 100_000
 
 
 def _ros_type(cls) -> str:
@@ -61,6 +66,80 @@ def diagnostic_array(statuses, stamp, prefix: str, hardware_id: str):
     return arr
 
 
+def _type_refusal(name: str, value, expected) -> str:
+    given = _TYPE_WORDS.get(Parameter.Type.from_parameter_value(value), 'another type')
+    return (f'parameter {name} = {value!r} is {given}, expected '
+            f'{_TYPE_WORDS.get(expected, str(expected))}')
+
+
+def _float_range(d, spec) -> None:
+    """A double parameter's descriptor range (the closed hull of ``spec``'s; strict bounds are
+    :func:`tire_traction.config.validate`'s) and its text."""
+    from rcl_interfaces.msg import FloatingPointRange
+    lo = -math.inf if spec.min_value is None else float(spec.min_value)
+    hi = math.inf if spec.max_value is None else float(spec.max_value)
+    d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    d.additional_constraints = f'allowed {spec.range_text()}'
+
+
+class _Intake:
+    """The inputs taken while the node is being built (start-up): the subscriptions exist
+    before the core, the model and the log, and a thread spins them on an executor of their
+    own, queueing ``(input key, raw CDR, receipt time [ns])`` in arrival order.  The node
+    hands the queue to the log and the core, in that order and with those receipt times, once
+    they exist (:meth:`TractionEstimator._go_live`), so what the core computes does not depend
+    on when it was ready."""
+
+    def __init__(self, node: Node):
+        self.queue: collections.deque = collections.deque()
+        self.dropped = 0
+        self.qos_events: List[tuple] = []
+        self._node = node
+        self._stop = threading.Event()
+        self._ex = make_executor('events', context=node.context)
+        self._ex.add_node(node)
+        # the build holds the GIL most of the time: hand it to the intake thread sooner
+        # (default 5 ms), so a burst (8 000 msg/s) never fills the subscriptions' history
+        self._interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._interval, 0.0005))
+        self._thread = threading.Thread(target=self._spin, name='tire_traction-intake',
+                                        daemon=True)
+        self._thread.start()
+
+    def callback(self, key: str, now):
+        queue, append = self.queue, self.queue.append
+
+        def cb(raw, _k=key):
+            if len(queue) < INTAKE_LIMIT:
+                append((_k, raw, now()))
+            else:
+                self.dropped += 1
+        return cb
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self._ex.spin_once(timeout_sec=0.1)
+        except Exception:          # the context shut down under us (a signal): stop taking
+            pass
+
+    def stop(self) -> None:
+        """Stop taking inputs (bounded: the guard condition wakes the executor)."""
+        if self._ex is None:
+            return
+        self._stop.set()
+        self._ex.wake()
+        self._thread.join(timeout=5.0)
+        sys.setswitchinterval(self._interval)
+        self._ex.remove_node(self._node)
+        self._node.executor = None
+        try:
+            self._ex.shutdown(timeout_sec=0.0)
+        except Exception:
+            pass
+        self._ex = None
+
+
 class TractionEstimator(Node):
     """Live slip, predicted and measured net traction and efficiency, MCAP log, diagnostics.
 
@@ -68,36 +147,102 @@ class TractionEstimator(Node):
     ``parameter_overrides=``, ``namespace=``), and ``log_encoder``: the MCAP file layer of
     its log, ``'fast'`` (default) or ``'mcap'`` (:class:`~tire_traction.bagio.writer.BagWriter`'s
     ``encoder``; the bench measures both).  Raises :class:`ConfigurationError` for an
-    unknown parameter override or a string parameter outside its choices.
+    unknown parameter override, a value of the wrong type, out of range (NaN, inf) or
+    outside its choices, or a model parameter set that does not validate.
+
+    Start-up order (docs/node.md, "Start-up"): the node's own parameters (topics, types,
+    QoS) are declared and the inputs subscribed first; the inputs that arrive while the
+    rest is built (the model and identification modules imported, the model solved, the
+    log opened) are queued and handed to the log and the core when they are ready.
     """
 
     def __init__(self, *, log_encoder: str = 'fast', **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
         self._log_encoder = log_encoder
+        services = kwargs.pop('start_parameter_services', True)
+        try:
+            super().__init__(NODE_NAME, start_parameter_services=False, **kwargs)
+        except Exception as exc:     # use_sim_time of the wrong type: rclpy's TimeSource
+            from rclpy.exceptions import ParameterException
+            if not isinstance(exc, ParameterException):
+                raise
+            import re
+            m = re.match(r"Trying to set parameter '([^']*)' to '(.*)' of type '(\w+)', "
+                         r"expecting type '(\w+)'", str(exc))
+            if m is None:
+                raise ConfigurationError(f'parameter {str(exc)}') from None
+            name, value, given, want = m.groups()
+            words = {t.name: w for t, w in _TYPE_WORDS.items()}
+            raise ConfigurationError(
+                f'parameter {name} = {value!r} is {words.get(given, given)}, expected '
+                f'{words.get(want, want)}', name) from None
         self._own_rejection = False
         self._pending = None
         self._writer = None
-        self._declare_all()
+        self._intake = None
+        self._finished = False
+        self.core = None
+        self._ch: Dict[str, int] = {}
+        self._clock = self.get_clock()
+        self._declare_node()
+        self._sim = bool(self._pget('use_sim_time'))
+        self._set_now(self._sim)
+        self._subscribe()
+        try:
+            self._build()
+            self._go_live()
+        except BaseException:
+            if self._intake is not None:
+                self._intake.stop()
+                self._intake = None
+            raise
+        if services:
+            from rclpy.parameter_service import ParameterService
+            self._parameter_service = ParameterService(self)
+        self._start_callbacks()
+
+    def _subscribe(self) -> None:
+        """The input subscriptions (raw CDR), first, with the intake queue as callback."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        g = self._pget
+        self._in_qos = QoSProfile(
+            history=qos_profile_sensor_data.history, depth=int(g('qos_depth')),
+            reliability=(ReliabilityPolicy.RELIABLE if g('qos_reliability') == 'reliable'
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=qos_profile_sensor_data.durability)
+        # the topics, resolved in the node's namespace (relative defaults)
+        self._topics = {k: self.resolve_topic_name(g(f'{k}_topic')) for k in INPUTS}
+        self._input_types = input_types({n: g(n) for n in NODE_PARAMETERS})
+        if g('position_topic'):            # the GNSS position (docs/field.md)
+            from ..signals.types import NAV_SAT_FIX
+            self._topics['position'] = self.resolve_topic_name(g('position_topic'))
+            self._input_types['position'] = NAV_SAT_FIX
+        self._intake = intake = _Intake(self)
+        self._subs = {}
+        for key in self._topics:
+            ev = SubscriptionEventCallbacks(
+                incompatible_qos=lambda info, _k=key: self._incompatible(_k, info))
+            self._subs[key] = self.create_subscription(
+                _message_class(self._input_types[key]), self._topics[key],
+                intake.callback(key, self._now), self._in_qos, raw=True, event_callbacks=ev)
+
+    def _build(self) -> None:
+        """Everything but the subscriptions: the model, vehicle and identification
+        parameters, the publishers, the log, the core (the model solved)."""
+        from ..config import (IDENTIFY_PARAMETERS, PARAMETERS, is_tractor, validate)
+        from .core import EstimatorCore
+        from .outputs import OUTPUTS, make_emitters, make_packers, outputs_for
+        self._declare_model()
         g = self._pget
         names = list(PARAMETERS) + list(NODE_PARAMETERS) + list(IDENTIFY_PARAMETERS)
         params = {n: self.get_parameter(n).value for n in names}
         params.update(self._vehicle_values())
         self._check_dependencies(params)
-
-        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-        qos = QoSProfile(history=qos_profile_sensor_data.history, depth=int(g('qos_depth')),
-                         reliability=(ReliabilityPolicy.RELIABLE
-                                      if g('qos_reliability') == 'reliable'
-                                      else ReliabilityPolicy.BEST_EFFORT),
-                         durability=qos_profile_sensor_data.durability)
-        self._in_qos = qos
-        out_qos = QoSProfile(depth=int(g('output_qos_depth')))
-        self._out_qos = out_qos
-        # the topics, resolved in the node's namespace (relative defaults)
-        topics = {k: self.resolve_topic_name(g(f'{k}_topic')) for k in INPUTS}
-        if g('position_topic'):            # the GNSS position (docs/field.md)
-            topics['position'] = self.resolve_topic_name(g('position_topic'))
-        self._topics = topics
+        try:        # a value or a combination the model refuses: the node does not start
+            validate({k: params[k] for k in PARAMETERS})
+        except ParameterError as exc:
+            self._refuse(str(exc), exc.name)
+        self._out_qos = out_qos = self._output_qos()
 
         # publishers, one per output (the tractor's too with vehicle.kind: tractor; those of
         # identify.enabled / advice.enabled when enabled, also later, live)
@@ -110,10 +255,9 @@ class TractionEstimator(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
         # logging (before the core: the inputs' channels are needed by the callbacks)
-        self._ch: Dict[str, int] = {}
         self._log_reason = 'log_enabled is false'
         if g('log_enabled'):
-            self._start_log(topics)
+            self._start_log(self._topics)
         w = self._writer
         log = w.write if w is not None else None
         packers = make_packers(g('frame_id'))
@@ -122,38 +266,54 @@ class TractionEstimator(Node):
         for key, spec in OUTPUTS.items():      # a few per minute: looked up when emitted
             if spec.feature:
                 emit[key] = self._feature_emitter(key, packers[key])
-
-        self._clock = self.get_clock()
-        self._sim = bool(g('use_sim_time'))
-        self._set_now(self._sim)
         try:
-            self.core = EstimatorCore(params, emit, topics)
+            self.core = EstimatorCore(params, emit, self._topics)
         except ConfigurationError as exc:   # e.g. tractor mode without axle.rear.joints
-            self.close_log()
-            self._refuse(str(exc))
+            self._refuse(str(exc), exc.name)
         if self.core.model is None:
             self.get_logger().error(f'model parameters rejected at start-up: '
                                     f'{self.core.model_error}; no predictions until a valid '
                                     'set is given')
 
-        self.add_pre_set_parameters_callback(self._coerce_parameters)
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
+    def _output_qos(self):
+        from rclpy.qos import QoSProfile
+        return QoSProfile(depth=int(self._pget('output_qos_depth')))
 
-        # subscriptions: raw CDR, handed to the core with the receipt time
-        from rclpy.event_handler import SubscriptionEventCallbacks
-        types = self.core.input_types
+    def _go_live(self) -> None:
+        """The intake queue into the log and the core, in arrival order: first while the
+        intake still takes inputs (the subscriptions' history never fills while the queue
+        is worked off), then, once it is empty, the intake stopped, what came meanwhile, and
+        the subscriptions' callbacks switched to the live ones (nothing spins in between: no
+        input is lost or reordered)."""
+        intake = self._intake
         core = self.core
+        w = self._writer
+        handlers = {'wheel_speed': core.wheel, 'ground_speed': core.ground,
+                    'drawbar_force': core.force, 'position': core.position}
+        write = w.write if w is not None else None
+        chans = {k: self._ch.get(_IN_POSITION if k == 'position' else k, -1)
+                 for k in self._topics}
+        queue, taken = intake.queue, 0
+        for running in (True, False):
+            while queue:
+                key, raw, t = queue.popleft()
+                if write is not None and chans[key] >= 0:
+                    write(chans[key], raw, t)
+                handlers[key](raw, t)
+                taken += 1
+            if running:
+                intake.stop()
+                self._take_waiting(queue)
+        self._intake = None
+        for key, info in intake.qos_events:
+            self._incompatible(key, info)
+        if intake.dropped:
+            self.get_logger().warning(f'{intake.dropped} input(s) dropped at start-up (more '
+                                      f'than {INTAKE_LIMIT} queued while the node was built)')
         now = self._now_ns
-        self._subs = {}
-        inputs = [('wheel_speed', core.wheel), ('ground_speed', core.ground),
-                  ('drawbar_force', core.force)]
-        if 'position' in topics:
-            from ..signals import NAV_SAT_FIX
-            types = {**types, 'position': NAV_SAT_FIX}
-            inputs.append(('position', core.position))
-        for key, handler in inputs:
-            ch = self._ch.get(_IN_POSITION if key == 'position' else key, -1)
+        for key, sub in self._subs.items():
+            handler = handlers[key]
+            ch = chans[key]
             if w is not None and ch >= 0:
                 def cb(raw, _h=handler, _ch=ch, _w=w.write):
                     t = now()
@@ -162,23 +322,45 @@ class TractionEstimator(Node):
             else:
                 def cb(raw, _h=handler):
                     _h(raw, now())
-            ev = SubscriptionEventCallbacks(
-                incompatible_qos=lambda info, _k=key: self._incompatible(_k, info))
-            self._subs[key] = self.create_subscription(
-                _message_class(types[key]), topics[key], cb, qos, raw=True,
-                event_callbacks=ev)
+            sub.callback = cb
+        self._taken_at_start = taken
+
+    def _take_waiting(self, queue) -> None:
+        """Take what waits in the subscriptions once the intake executor has let go of them,
+        as rclpy's executors take a message (``Subscription.handle.take_message``): an
+        events executor counts a message when it arrives, so one that arrived before the
+        hand-over but was not taken would never be announced to the next executor, which
+        would then stay that many messages behind."""
+        now = self._now
+        for key, sub in self._subs.items():
+            with sub.handle:
+                while True:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if got is None:
+                        break
+                    queue.append((key, got[0], now()))
+
+    def _start_callbacks(self) -> None:
+        """The parameter callbacks, the diagnostics timer, the clock-jump watch."""
+        core, w = self.core, self._writer
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
 
         from rclpy.clock import Clock, ClockType
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._diag_timer = self.create_timer(float(g('diagnostics_period_s')),
+        self._diag_timer = self.create_timer(float(self._pget('diagnostics_period_s')),
                                              self._publish_diagnostics, clock=steady)
         self._jump_handle = None
         self._watch_jumps()
+        types = self._input_types
+        topics = self._topics
         self.get_logger().info(
             f'estimating from {topics["wheel_speed"]} ({types["wheel_speed"]}), '
             f'{topics["ground_speed"]} ({types["ground_speed"]}), {topics["drawbar_force"]}; '
-            f'model {"solved" if self.core.model is not None else "NOT solved"}; '
-            f'log {w.path if w is not None and w.ok else self._log_reason}')
+            f'model {"solved" if core.model is not None else "NOT solved"}; '
+            f'log {w.path if w is not None and w.ok else self._log_reason}; '
+            f'{self._taken_at_start} input(s) taken while starting')
 
     # ------------------------------------------------------------------ identify, advice
     @staticmethod
@@ -186,6 +368,7 @@ class TractionEstimator(Node):
         """The optional output features enabled by ``params``: 'identify', 'advice', and
         'position' (``~/position``) with a ``position_topic``."""
         pos = ['position'] if params.get('position_topic') else []
+        from ..config import identify_settings
         try:
             ident, advice = identify_settings(params)
         except ParameterError:
@@ -209,6 +392,8 @@ class TractionEstimator(Node):
 
     def _ensure_feature_outputs(self) -> None:
         """Publishers (and log channels) of the optional outputs enabled now."""
+        from ..config import IDENTIFY_PARAMETERS
+        from .outputs import outputs_for
         params = {n: self._pget(n) for n in IDENTIFY_PARAMETERS}
         for key, spec in outputs_for(self._tractor, self._features(params)).items():
             if key in self._pubs:
@@ -226,12 +411,13 @@ class TractionEstimator(Node):
         is a string array: rclpy cannot type an empty ``[]`` default, so it is declared by
         type and set to ``[]`` when no override gives it."""
         from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+        from ..config import IDENTIFY_NODE_TABLE, IDENTIFY_PARAMETERS
         for name, (default, text, rng, ro, _choices) in IDENTIFY_NODE_TABLE.items():
             spec = IDENTIFY_PARAMETERS[name]
             d = ParameterDescriptor(name=name, description=text, read_only=ro)
             if spec.type is bool:
                 d.type = ParameterType.PARAMETER_BOOL
-                self.declare_parameter(name, default, d)
+                self._declare(name, default, d)
             elif spec.type is list:
                 d.type = ParameterType.PARAMETER_STRING_ARRAY
                 d.additional_constraints = ('model parameter names (soil.cohesion_kpa, ...); '
@@ -242,7 +428,7 @@ class TractionEstimator(Node):
                     v = ([x.strip() for x in v.split(',') if x.strip()]
                          if isinstance(v, str) else [str(x) for x in (v or [])])
                     overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
-                self.declare_parameter(name, Parameter.Type.STRING_ARRAY, d)
+                self._declare(name, Parameter.Type.STRING_ARRAY, d)
                 if name not in overrides:
                     self.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY,
                                                    list(default))])
@@ -253,7 +439,7 @@ class TractionEstimator(Node):
                 d.additional_constraints = (f'allowed [{rng[0]:g}, {rng[1]:g}]'
                                             + (f' {spec.unit}' if spec.unit != '-' else ''))
                 self._coerce_override(overrides, name, float)
-                self.declare_parameter(name, default, d)
+                self._declare(name, default, d, f'[{rng[0]:g}, {rng[1]:g}]')
 
     def finish(self) -> None:
         """The inputs end (the node stops): the online identifier closes its open pass and
@@ -267,26 +453,28 @@ class TractionEstimator(Node):
             self.get_logger().error(f'identification finish failed: {exc}')
 
     # ------------------------------------------------------------------ parameters
-    def _declare_all(self) -> None:
+    def _declare(self, name: str, value, d, allowed: str = '') -> None:
+        """``declare_parameter`` with rclpy's refusals (wrong type, out of range: every double
+        parameter has finite bounds, so NaN and inf are out of range) turned into
+        :class:`ConfigurationError` naming the parameter, its value and what is allowed."""
+        from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+        given = getattr(self, '_parameter_overrides', {}).get(name)
+        try:
+            self.declare_parameter(name, value, d)
+        except InvalidParameterTypeException:
+            self._refuse(_type_refusal(name, given.value, Parameter.Type(d.type)), name)
+        except InvalidParameterValueException as exc:
+            reason = '' if allowed else ' (' + str(exc).split('Reason: ', 1)[-1].rsplit(
+                ': ', 1)[0] + ')'
+            self._refuse(f'parameter {name} = {given.value if given else value!r} is out of '
+                         f'range{" " + allowed if allowed else ""}{reason}', name)
+
+    def _declare_node(self) -> None:
+        """The node's own parameters (:data:`NODE_PARAMETERS`: topics, types, QoS, log):
+        declared first, before the subscriptions, which they configure."""
         from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                         ParameterType)
         overrides = getattr(self, '_parameter_overrides', {})
-        for name, spec in PARAMETERS.items():
-            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
-                    else spec.description)
-            d = ParameterDescriptor(name=name, description=desc)
-            if spec.type is str:
-                d.type = ParameterType.PARAMETER_STRING
-                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
-            else:
-                d.type = ParameterType.PARAMETER_DOUBLE
-                lo = -math.inf if spec.min_value is None else float(spec.min_value)
-                hi = math.inf if spec.max_value is None else float(spec.max_value)
-                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi,
-                                                             step=0.0)]
-                d.additional_constraints = f'allowed {spec.range_text()}'
-                self._coerce_override(overrides, name, float)
-            self.declare_parameter(name, spec.default, d)
         for name, (default, text, rng, ro, choices) in NODE_PARAMETERS.items():
             d = ParameterDescriptor(name=name, description=text, read_only=ro)
             if isinstance(default, bool):
@@ -306,10 +494,30 @@ class TractionEstimator(Node):
                 d.type = ParameterType.PARAMETER_STRING
                 if choices:
                     d.additional_constraints = 'one of: ' + ', '.join(choices)
-            self.declare_parameter(name, default, d)
+            self._declare(name, default, d, f'[{rng[0]:g}, {rng[1]:g}]' if rng else '')
             if choices and self.get_parameter(name).value not in choices:
                 self._refuse(f'parameter {name} = {self.get_parameter(name).value!r} is not '
-                             f'one of {", ".join(choices)}')
+                             f'one of {", ".join(choices)}', name)
+
+    def _declare_model(self) -> None:
+        """The model, vehicle and identification parameters; then any override that names
+        no declared parameter is refused."""
+        from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+        from ..config import (IDENTIFY_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
+                              unknown_message)
+        overrides = getattr(self, '_parameter_overrides', {})
+        for name, spec in PARAMETERS.items():
+            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
+                    else spec.description)
+            d = ParameterDescriptor(name=name, description=desc)
+            if spec.type is str:
+                d.type = ParameterType.PARAMETER_STRING
+                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+            else:
+                d.type = ParameterType.PARAMETER_DOUBLE
+                _float_range(d, spec)
+                self._coerce_override(overrides, name, float)
+            self._declare(name, spec.default, d, spec.range_text())
         self._declare_vehicle(overrides)
         self._declare_identify(overrides)
         # rclpy ignores overrides of undeclared parameters (a typo in a params file would go
@@ -321,15 +529,15 @@ class TractionEstimator(Node):
             parts = [unknown_message(n, known).replace('unknown parameter ', '')
                      for n in unknown]
             self._refuse(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
-                         f'{", ".join(parts)} for node {self.get_name()}')
+                         f'{", ".join(parts)} for node {self.get_name()}', unknown[0])
 
     def _declare_vehicle(self, overrides) -> None:
         """The vehicle parameters (docs/tractor.md): unset ones (``axle.*.tyre.*``,
         ``axle.*.rolling_radius_m``, ``axle.*.joints``) are declared with their type and no
         value (rclpy's "not set")."""
-        from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+        from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
                                         ParameterType)
-        from rclpy.parameter import Parameter
+        from ..config import VEHICLE_PARAMETERS
         types = {'double': (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
                  'integer': (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
                  'bool': (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
@@ -345,20 +553,18 @@ class TractionEstimator(Node):
             if spec.choices:
                 d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
             elif spec.type == 'double':
-                lo = -math.inf if spec.min_value is None else float(spec.min_value)
-                hi = math.inf if spec.max_value is None else float(spec.max_value)
-                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi,
-                                                             step=0.0)]
-                d.additional_constraints = f'allowed {spec.range_text()}'
+                _float_range(d, spec)
                 self._coerce_override(overrides, name, float)
             elif spec.type == 'integer':
                 d.integer_range = [IntegerRange(from_value=int(spec.min_value),
                                                 to_value=int(spec.max_value), step=0)]
-            self.declare_parameter(name, py_type if spec.default is None else spec.default, d)
+            self._declare(name, py_type if spec.default is None else spec.default, d,
+                          '' if spec.choices else spec.range_text())
 
     def _vehicle_values(self) -> Dict[str, Any]:
         """The vehicle parameters that are set (unset ones are left out: they inherit)."""
         from rclpy.exceptions import ParameterUninitializedException
+        from ..config import VEHICLE_PARAMETERS
         out = {}
         for name in VEHICLE_PARAMETERS:
             try:
@@ -367,11 +573,15 @@ class TractionEstimator(Node):
                 continue
         return out
 
-    def _refuse(self, message: str) -> None:
-        """Log, destroy the half-built node and raise :class:`ConfigurationError`."""
-        self.get_logger().error(message)
+    def _refuse(self, message: str, name: Optional[str] = None) -> None:
+        """Stop the intake, close the log, destroy the half-built node and raise
+        :class:`ConfigurationError` (``main`` prints it as the one line on stderr)."""
+        if self._intake is not None:
+            self._intake.stop()
+            self._intake = None
+        self.close_log()
         Node.destroy_node(self)
-        raise ConfigurationError(message)
+        raise ConfigurationError(message, name)
 
     def _check_dependencies(self, params) -> None:
         """Fail loudly at start when a package the configuration needs is missing (rosdep
@@ -415,6 +625,7 @@ class TractionEstimator(Node):
         return out
 
     def _is_double(self, name: str) -> bool:
+        from ..config import VEHICLE_PARAMETERS
         spec = VEHICLE_PARAMETERS.get(name)
         if spec is not None:            # may be unset (no value to ask the type of)
             return spec.type == 'double'
@@ -519,6 +730,9 @@ class TractionEstimator(Node):
 
     # ------------------------------------------------------------------ QoS events
     def _incompatible(self, key: str, info) -> None:
+        if self._intake is not None:        # starting: counted when the core exists
+            self._intake.qos_events.append((key, info))
+            return
         from rclpy.qos import QoSPolicyKind
         try:
             policy = QoSPolicyKind(info.last_policy_kind).name.lower()
@@ -531,7 +745,6 @@ class TractionEstimator(Node):
     # ------------------------------------------------------------------ logging
     def _start_log(self, topics) -> None:
         from ..bagio.writer import BagWriter
-        from ..signals import GROUND_SPEED_TYPES, JOINT_STATE, TWIST_STAMPED
         g = self._pget
         log_dir = os.path.expanduser(g('log_dir'))
         w = BagWriter(log_dir, prefix='tire_traction', compression=g('log_compression'),
@@ -541,15 +754,10 @@ class TractionEstimator(Node):
         self._writer = w
         if not w.open():
             return
-        types = {'wheel_speed': TWIST_STAMPED if g('wheel_speed_type') == 'twist'
-                 else JOINT_STATE,
-                 'ground_speed': GROUND_SPEED_TYPES[g('ground_speed_type')],
-                 'drawbar_force': 'geometry_msgs/msg/WrenchStamped'}
         for key in INPUTS:
-            self._ch[key] = w.add_topic(topics[key], types[key], qos=self._in_qos)
+            self._ch[key] = w.add_topic(topics[key], self._input_types[key], qos=self._in_qos)
         if 'position' in topics:
-            from ..signals import NAV_SAT_FIX
-            self._ch[_IN_POSITION] = w.add_topic(topics['position'], NAV_SAT_FIX,
+            self._ch[_IN_POSITION] = w.add_topic(topics['position'], self._input_types['position'],
                                                  qos=self._in_qos)
         for key, pub in self._pubs.items():
             self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
@@ -658,42 +866,93 @@ def parse_cli(argv: List[str]) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def params_files(argv: List[str]) -> List[str]:
-    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections."""
-    out, in_ros = [], False
+def _ros_args(argv: List[str]):
+    """``(flag, value)`` of each two-part argument inside the ``--ros-args`` sections."""
+    in_ros = False
     for i, a in enumerate(argv):
         if a == '--ros-args':
             in_ros = True
         elif a == '--':
             in_ros = False
-        elif in_ros and a == '--params-file' and i + 1 < len(argv):
-            out.append(argv[i + 1])
-    return out
+        elif in_ros and a in ('--params-file', '-p', '--param', '-r', '--remap') and \
+                i + 1 < len(argv):
+            yield a, argv[i + 1]
+
+
+def params_files(argv: List[str]) -> List[str]:
+    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections."""
+    return [v for f, v in _ros_args(argv) if f == '--params-file']
+
+
+def node_fqn(argv: List[str]) -> str:
+    """The node's fully qualified name after the ``__ns`` / ``__node`` remaps of ``argv``
+    (``-r __ns:=/tractor1``, ``-r tire_traction_estimator:__node:=est``)."""
+    ns, name = '/', NODE_NAME
+    for flag, rule in _ros_args(argv):
+        if flag not in ('-r', '--remap') or ':=' not in rule:
+            continue
+        lhs, value = rule.split(':=', 1)
+        target, _, key = lhs.rpartition(':')
+        if target and target != NODE_NAME:
+            continue
+        if key == '__ns':
+            ns = value if value.startswith('/') else '/' + value
+        elif key in ('__node', '__name'):
+            name = value
+    return ns.rstrip('/') + '/' + name
 
 
 def params_files_check(argv: List[str]) -> None:
-    """Every params file readable, well-formed YAML; else ConfigurationError naming the line
-    (rcl's own message for a malformed file is a parser error without the file's context)."""
+    """Every params file readable, UTF-8, well-formed YAML without a key twice, with a
+    section for this node (``/**``, its name, its fully qualified name or a wildcard that
+    matches it); else ConfigurationError naming the file and the line (rcl's own message for
+    a malformed file is a parser error without the file's context, and rcl silently ignores a
+    file with no section for the node)."""
+    from ..config.params_yaml import (check_names_once, key_lines, read_params_yaml,
+                                      require_node_section)
+    fqn = node_fqn(argv)
     for path in params_files(argv):
         try:
-            read_params_yaml(path)
+            data, doc = read_params_yaml(path)
+            lines = key_lines(doc)
+            for section in require_node_section(path, data, fqn, (fqn.rsplit('/', 1)[1], fqn)):
+                body = data[section]
+                if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict):
+                    check_names_once(path, section, body['ros__parameters'], lines)
         except ParameterError as exc:
             raise ConfigurationError(str(exc)) from None
 
 
-def unknown_with_line(message: str, argv: List[str]) -> str:
-    """Add the params file and line of an unknown parameter when a file sets it."""
-    known = (set(NODE_PARAMETERS) | set(ROS_STANDARD_PARAMETERS) | set(VEHICLE_PARAMETERS)
-             | set(IDENTIFY_PARAMETERS))
-    for path in params_files(argv):
-        try:
-            load_params_file(path, NODE_NAME, known=known)
-        except ParameterError as exc:
-            if exc.name and exc.name in message:
-                return f'{exc} (node {NODE_NAME})'
-        except Exception:
-            pass
-    return message
+def where_set(name: str, argv: List[str]) -> str:
+    """Where the value of parameter ``name`` came from: ``-p name:=...`` or ``params file F
+    line N`` (the last of them in ``argv``, as rcl applies them), or ''."""
+    from ..config.params_yaml import key_lines, node_sections, read_params_yaml
+    fqn, source = node_fqn(argv), ''
+    for flag, value in _ros_args(argv):
+        if flag in ('-p', '--param') and value.split(':=', 1)[0] == name:
+            source = f'-p {value}'
+        elif flag == '--params-file':
+            try:
+                data, doc = read_params_yaml(value)
+            except ParameterError:
+                continue
+            lines = key_lines(doc)
+            for section in node_sections(data, fqn):
+                line = (lines.get((section, 'ros__parameters', *name.split('.')))
+                        or lines.get((section, 'ros__parameters', name)))
+                if line is not None:
+                    source = f'params file {value} line {line}'
+    return source
+
+
+def refusal_line(exc: ConfigurationError, argv: List[str]) -> str:
+    """The one stderr line of a refused configuration: the message, and where the value
+    came from when a ``-p`` or a params file gave it."""
+    msg = str(exc)
+    src = where_set(exc.name, argv) if exc.name else ''
+    if src and src not in msg:
+        msg = f'{msg} ({src})'
+    return f'{NODE_NAME}: error: {msg}'
 
 
 def run(argv: List[str], stop) -> int:
@@ -726,8 +985,7 @@ def run(argv: List[str], stop) -> int:
         try:
             node = TractionEstimator()
         except ConfigurationError as exc:
-            print(f'{NODE_NAME}: error: {unknown_with_line(str(exc), argv)}',
-                  file=sys.stderr)
+            print(refusal_line(exc, argv), file=sys.stderr)
             return 2
         executor.add_node(node)
         while not stop() and rclpy.ok():

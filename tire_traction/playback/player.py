@@ -21,16 +21,77 @@ topic not serialized as CDR, a topic whose first message does not deserialize as
 
 Publishers are reliable, keep-last ``--qos-depth`` (1000): compatible with both reliable and
 best-effort (sensor-data) subscribers.
+
+SIGINT and SIGTERM (a terminal, systemd, ``docker stop``, ``timeout``) stop the playing as
+the estimator node stops (:class:`StopSignals`, rclpy's own handlers off): the flag is looked
+at every 16 messages and at least every :data:`POLL_S` while waiting for the next message's
+time (``--rate 1e-9`` included) or for subscribers; the node is destroyed, rclpy shut down,
+exit 0, no traceback.  A second signal during that shutdown is ignored.
 """
 
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 import time
-from typing import Dict, List, Optional
+from typing import Callable, Dict, List, Optional
 
 NODE_NAME = 'tire_traction_play'
+#: the longest the player sleeps between two looks at the stop flag [s]
+POLL_S = 0.05
+
+
+class StopSignals:
+    """SIGINT and SIGTERM set a flag instead of raising (``with StopSignals() as stop:``;
+    ``stop()`` is true once one came, ``stop.signum`` names it).  On exit the previous
+    handlers come back, or, after a signal, both stay ignored until the process ends (a
+    second signal during the shutdown is harmless; see :mod:`tire_traction.estimator.main`
+    for why not the default handler).  ``nested``: the player runs inside another command
+    (the demo), so after a signal the previous handlers come back and the signal is raised
+    again for them."""
+
+    def __init__(self, nested: bool = False):
+        self.signum: Optional[int] = None
+        self.nested = nested
+        self._prev: Dict[int, object] = {}
+
+    def _on(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    def __enter__(self) -> 'StopSignals':
+        self._prev = {s: signal.signal(s, self._on) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        ignore = self.signum is not None and not self.nested
+        for s, h in self._prev.items():
+            try:
+                signal.signal(s, signal.SIG_IGN if ignore else h)
+            except (TypeError, ValueError):
+                pass
+        if self.signum is not None and self.nested:
+            signal.raise_signal(self.signum)
+
+
+def _signal_name(stop) -> str:
+    signum = getattr(stop, 'signum', None)
+    return signal.Signals(signum).name if signum else 'request'
+
+
+def _wait_until(target: float, ok: Callable[[], bool]) -> bool:
+    """Sleep until ``time.monotonic()`` reaches ``target``, looking at ``ok()`` at least
+    every :data:`POLL_S`; False when ``ok()`` turned false first."""
+    while True:
+        delay = target - time.monotonic()
+        if delay <= 0.0:
+            return True
+        if not ok():
+            return False
+        time.sleep(min(delay, POLL_S))
 
 
 def message_class(msgtype: str):
@@ -119,13 +180,14 @@ class Player:
         self.skipped[topic] = why
         self._warn_all([f'{topic}: not played: {why}'])
 
-    def wait_subscribers(self, n: int, timeout: float) -> bool:
-        """Wait until each publisher has >= n subscribers (True) or timeout (False)."""
+    def wait_subscribers(self, n: int, timeout: float, ok=lambda: True) -> bool:
+        """Wait until each publisher has >= n subscribers (True) or timeout or ``ok()``
+        false (False)."""
         end = time.monotonic() + timeout
         while True:
             if all(p.get_subscription_count() >= n for p in self.pubs.values()):
                 return True
-            if time.monotonic() > end:
+            if time.monotonic() > end or not ok():
                 return False
             time.sleep(0.01)
 
@@ -171,11 +233,8 @@ class Player:
                 if first is None:
                     first = t
                     t_wall0 = time.monotonic()
-                if rate > 0.0:
-                    target = t_wall0 + (t - first) / 1e9 / rate
-                    delay = target - time.monotonic()
-                    if delay > 0.0:
-                        time.sleep(delay)
+                if rate > 0.0 and not _wait_until(t_wall0 + (t - first) / 1e9 / rate, ok):
+                    break
                 if self._clock_pub is not None and (last_clock is None
                                                     or t - last_clock >= 1_000_000):
                     c = self._Clock()
@@ -193,41 +252,45 @@ class Player:
                 if rate == 0.0:
                     # 'max': paced at max_msgs_per_s so a Python subscriber keeps up (per-batch
                     # wait_for_all_acked stalls for Fast DDS heartbeat periods: measured)
-                    target = t_wall0 + n / self.max_msgs_per_s
-                    delay = target - time.monotonic()
-                    if delay > 0.0:
-                        time.sleep(delay)
+                    if not _wait_until(t_wall0 + n / self.max_msgs_per_s, ok):
+                        break
             self._warn_all(bag.warnings)
-        self._ack()
+        if ok():
+            self._ack()
         return 0 if first is None else last_t - first + 1
 
 
-def run(a, argv: List[str]) -> int:
+def run(a, argv: List[str], stop: Callable[[], bool] = lambda: False) -> int:
     """Play with the options ``a`` of :mod:`tire_traction.cli.play`; ``argv`` carries the
-    ROS arguments (``--ros-args ...``) for ``rclpy.init``.  Exit code 0 (what could not be
-    played is said in warnings), or 2 (bad bag, nothing playable)."""
+    ROS arguments (``--ros-args ...``) for ``rclpy.init``; ``stop()`` true (a
+    :class:`StopSignals` flag) ends the playing.  Exit code 0 (also when stopped; what could
+    not be played is said in warnings), or 2 (bad bag, nothing playable)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
     from tire_traction.bagio import BagError
-    rclpy.init(args=['play'] + argv)
+    rclpy.init(args=['play'] + argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     rc = 0
     try:
         node = rclpy.create_node(NODE_NAME)
+
+        def ok():
+            return not stop() and rclpy.ok(context=node.context)
         player = Player(node, a.bag, rate=a.rate, clock=a.clock, topics=a.topics,
                         qos_depth=a.qos_depth, batch=a.batch, max_msgs_per_s=a.max_msgs_per_s)
         for w in player.warnings:
             print(f'play: warning: {w}', file=sys.stderr)
         shown = len(player.warnings)
-        if a.wait_subscribers > 0 and not player.wait_subscribers(a.wait_subscribers,
-                                                                  a.wait_timeout):
+        if a.wait_subscribers > 0 and not player.wait_subscribers(
+                a.wait_subscribers, a.wait_timeout, ok) and ok():
             print(f'play: warning: not every topic has {a.wait_subscribers} subscriber(s) after '
                   f'{a.wait_timeout} s; playing anyway', file=sys.stderr)
         t0 = time.monotonic()
         offset = 0
-        while True:
-            offset += player.play_once(offset, ok=lambda: rclpy.ok(context=node.context))
-            if not a.loop or not rclpy.ok(context=node.context):
+        while ok():
+            offset += player.play_once(offset, ok=ok)
+            if not a.loop:
                 break
         for w in player.warnings[shown:]:
             print(f'play: warning: {w}', file=sys.stderr)
@@ -236,7 +299,8 @@ def run(a, argv: List[str]) -> int:
             dt = time.monotonic() - t0
             print(f'play: published {total} messages in {dt:.2f} s ('
                   + ', '.join(f'{k}: {v}' for k, v in player.counts.items()) + ')'
-                  + (f'; not played: {", ".join(player.skipped)}' if player.skipped else ''))
+                  + (f'; not played: {", ".join(player.skipped)}' if player.skipped else '')
+                  + (f'; stopped by {_signal_name(stop)}' if stop() else ''))
     except BagError as exc:
         for w in exc.warnings:
             print(f'play: warning: {w}', file=sys.stderr)
