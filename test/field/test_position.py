@@ -29,9 +29,15 @@ def _read(out, topic):
 
 
 def _params(tmp_path, extra=''):
+    """A params file; ``extra`` lines replace the defaults they name (a params file with a
+    key twice is refused)."""
+    base = {'ground_speed_topic': '/fix_velocity', 'position_topic': '/fix',
+            'wheel_joint': 'wheel'}
+    given = {line.split(':')[0].strip() for line in extra.splitlines()}
     p = tmp_path / 'p.yaml'
-    p.write_text('/**:\n  ros__parameters:\n    ground_speed_topic: /fix_velocity\n'
-                 '    position_topic: /fix\n    wheel_joint: wheel\n' + extra)
+    p.write_text('/**:\n  ros__parameters:\n'
+                 + ''.join(f'    {k}: {v}\n' for k, v in base.items() if k not in given)
+                 + extra)
     return str(p)
 
 
