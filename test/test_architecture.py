@@ -43,7 +43,7 @@ THIRD_PARTY = {
     'signals': {'mcap', 'mcap_ros2', 'rosbags'},
     'bagio': {'mcap', 'rosbags', 'yaml', 'zstandard', 'lz4'},
     'analysis': {'tqdm'},
-    'schemas': {'jsonschema'},
+    'schemas': {'jsonschema', 'referencing'},
     'season': {'tqdm', 'yaml', 'mcap', 'matplotlib', 'distributed'},
 }
 RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.playback.player'}

@@ -57,6 +57,14 @@ RUNS = {
 }
 
 
+#: documents checked like those of RUNS (schema, closed everywhere) but shown in their own
+#: page (docs/field.md): document -> (command line, the file it writes)
+OTHER_RUNS = {
+    'map': (['map', 'bags/field_zones', '--params', 'config/field_zones.yaml', '--out',
+             'field_map'], 'field_map/map.geojson'),
+}
+
+
 @contextlib.contextmanager
 def _cwd(path):
     old = os.getcwd()
@@ -84,6 +92,17 @@ def _run_all(work):
     return out
 
 
+def _run_others(work):
+    """Run OTHER_RUNS in ``work`` (after :func:`_run_all`); {file: (document, JSON)}."""
+    from tire_traction.cli.main import main
+    out = {}
+    with _cwd(work), contextlib.redirect_stdout(open(os.devnull, 'w')):
+        for name, (argv, target) in OTHER_RUNS.items():
+            assert main(argv) == 0, argv
+            out[target] = (name, json.loads(Path(target).read_text()))
+    return out
+
+
 @pytest.fixture(scope='module')
 def work(tmp_path_factory):
     return tmp_path_factory.mktemp('json_contracts')
@@ -92,6 +111,12 @@ def work(tmp_path_factory):
 @pytest.fixture(scope='module')
 def outputs(work):
     return _run_all(work)
+
+
+@pytest.fixture(scope='module')
+def all_outputs(work, outputs):
+    """RUNS' outputs and OTHER_RUNS' (the commands of the other documents)."""
+    return {**outputs, **_run_others(work)}
 
 
 # ------------------------------------------------------------------------ the schemas
@@ -126,6 +151,25 @@ def _schema_nodes(node, where='#'):
             yield from _schema_nodes(v, f'{where}/{i}')
 
 
+def test_every_ref_resolves_among_the_bundled_schemas():
+    """A ``$ref`` (``season`` embeds ``replay.schema.json#/properties/metrics``, ...) points
+    at a part of a bundled schema that exists: renaming a key there cannot leave it
+    dangling."""
+    from referencing import Registry, Resource
+    bundled = [schemas.load(n) for n in schemas.names()]
+    registry = Registry().with_resources((s['$id'], Resource.from_contents(s))
+                                         for s in bundled)
+    refs = 0
+    for s in bundled:
+        resolver = registry.resolver(base_uri=s['$id'])
+        for where, node in _schema_nodes(s):
+            if isinstance(node.get('$ref'), str):
+                target = resolver.lookup(node['$ref']).contents
+                assert isinstance(target, dict) and target, f"{s['$id']} {where}"
+                refs += 1
+    assert refs >= 5
+
+
 def test_schemas_ship_with_the_package_and_unknown_names_are_refused():
     files = sorted(p.name for p in (REPO / 'tire_traction' / 'schemas').glob('*.schema.json'))
     assert [f'{n}.schema.json' for n in schemas.names()] == files
@@ -148,11 +192,12 @@ def test_validate_names_the_place_and_the_fault():
 
 
 # ------------------------------------------------------------------------ real outputs
-def test_every_output_matches_its_schema(outputs):
-    assert {name for name, _ in outputs.values()} == set(RUNS)
-    for target, (name, doc) in outputs.items():
+def test_every_output_matches_its_schema(all_outputs):
+    assert {name for name, _ in all_outputs.values()} == set(RUNS) | set(OTHER_RUNS)
+    for target, (name, doc) in all_outputs.items():
         assert doc['schema_version'] == schemas.version(name), target
-        assert list(doc)[0] == 'schema_version', target
+        if name in RUNS:                 # json_document's; GeoJSON keeps its `type` first
+            assert list(doc)[0] == 'schema_version', target
         assert schemas.errors(doc, name) == [], target
         _no_nan(doc, target)
 
@@ -178,11 +223,11 @@ def _objects(x, path=()):
             yield from _objects(v, path + (i,))
 
 
-def test_a_key_the_schema_does_not_know_fails_anywhere(outputs):
+def test_a_key_the_schema_does_not_know_fails_anywhere(all_outputs):
     """Every object of every real output, the top level included, refuses a new key: an
     output that grows a key without its schema (and docs/json.md) fails here."""
     checked = 0
-    for target, (name, doc) in outputs.items():
+    for target, (name, doc) in all_outputs.items():
         doc = copy.deepcopy(doc)
         for path, obj in list(_objects(doc)):
             obj['__unexpected__'] = {'__unexpected__': True}

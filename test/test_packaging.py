@@ -3,6 +3,7 @@ third-party package the code imports is covered by one, and a non-editable pip i
 from another directory finds its bundled bag (installed under share/tire_traction/)."""
 import ast
 import os
+import re
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -38,7 +39,9 @@ IMPORT_TO_KEY = {
 }
 #: imported by an optional part only (tire_traction.schemas.validate): a test_depend and a
 #: setup.py extra, not an exec_depend, imported inside functions
-OPTIONAL_IMPORTS = {'jsonschema': 'python3-jsonschema'}
+OPTIONAL_IMPORTS = {'jsonschema': 'python3-jsonschema',
+                    # comes with jsonschema >= 4.18 (the $ref between bundled schemas)
+                    'referencing': 'python3-jsonschema'}
 #: imported by an optional part only, from pip (no rosdep key checked): the setup.py extra
 #: that installs it (requirements.txt pins it for make test)
 PIP_EXTRAS = {'distributed': 'season'}     # tire-traction season --scheduler (docs/season.md)
@@ -71,7 +74,8 @@ def test_every_third_party_import_is_a_dependency():
     found -= set(sys.stdlib_module_names) | {'tire_traction', '__future__'}
     for mod, key in OPTIONAL_IMPORTS.items():
         assert key in deps['test_depend'], f'{mod}: add <test_depend>{key}'
-        assert f"'{mod}'" in (REPO / 'setup.py').read_text(), f'{mod}: a setup.py extra'
+        assert re.search(rf"'{mod}(>=[\d.]+)?'", (REPO / 'setup.py').read_text()), \
+            f'{mod}: a setup.py extra'
         found.discard(mod)
     for mod, extra in PIP_EXTRAS.items():
         assert f"'{extra}': ['dask==" in (REPO / 'setup.py').read_text(), mod

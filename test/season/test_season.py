@@ -15,7 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
@@ -68,7 +67,7 @@ def test_the_season_is_found_in_path_order_with_its_labels(scored):
         assert r['status'] == 'ok' and r['cached'] is False and r['error'] is None
         assert r['level'] == ('tractor' if r['tractor'] == 'mfwd' else 'single_wheel')
         assert r['params'] == (MFWD if r['tractor'] == 'mfwd' else None)
-    jsonschema.Draft202012Validator(schemas.load('season')).validate(doc)
+    schemas.validate(doc, 'season')      # the embedded replay, calibrate, map documents too
 
 
 def test_every_run_equals_replay_and_calibrate_on_its_bag(scored, tmp_path, capsys):
@@ -180,7 +179,7 @@ def test_rerun_is_cached_a_damaged_bag_fails_alone_new_bags_computed(scored, bag
             {k: v for k, v in b.items() if k not in VOLATILE}
     # the copy's numbers are the original's (same messages): only its path differs
     assert copy['replay']['points'] == first['runs'][0]['replay']['points']
-    jsonschema.Draft202012Validator(schemas.load('season')).validate(doc)
+    schemas.validate(doc, 'season')      # the embedded replay, calibrate, map documents too
 
     # a third call: everything cached, the damaged bag's failure too (its files unchanged)
     assert _season([bags / 'bags', extra] + args) == 1

@@ -10,8 +10,11 @@ schema, so the schema file is the one place a version is written.
     from tire_traction import schemas
     schemas.validate(doc, "replay")      # raises SchemaError naming the first fault
 
-:func:`validate` needs the ``jsonschema`` package (``pip install tire_traction[schemas]``, or
-``python3-jsonschema``); :func:`load`, :func:`names` and :func:`version` need only the
+A schema may embed another document by a relative ``$ref`` to its schema file
+(``{"$ref": "replay.schema.json"}``); :func:`validate` resolves it among the bundled ones.
+
+:func:`validate` needs the ``jsonschema`` package, 4.18 or later (``pip install
+tire_traction[schemas]``); :func:`load`, :func:`names` and :func:`version` need only the
 standard library.
 """
 from __future__ import annotations
@@ -64,10 +67,21 @@ def stamp(name: str, body: dict) -> dict:
 
 @lru_cache(maxsize=None)
 def _validator(name: str):
+    """The validator of ``name``, with every bundled schema registered under its ``$id``: a
+    document that embeds another (``season`` its runs' ``replay`` documents) refers to its
+    schema by a relative ``$ref`` (``"replay.schema.json"``), resolved offline."""
     from jsonschema import Draft202012Validator
     schema = load(name)
     Draft202012Validator.check_schema(schema)
-    return Draft202012Validator(schema)
+    bundled = {s["$id"]: s for s in map(load, names()) if "$id" in s}
+    try:                          # with jsonschema >= 4.18
+        from referencing import Registry, Resource
+    except ImportError:
+        raise SchemaError("tire_traction.schemas.validate needs jsonschema >= 4.18 (pip "
+                          "install 'jsonschema>=4.18'; it brings referencing)") from None
+    registry = Registry().with_resources(
+        (uri, Resource.from_contents(s)) for uri, s in bundled.items())
+    return Draft202012Validator(schema, registry=registry)
 
 
 def errors(document: Any, name: str) -> list:
