@@ -9,7 +9,8 @@ Usage::
 Names: estimator_rate, estimator_cpu (attribution, info only), estimator_latency, model_eval,
 contact_solve, replay_rate, estimate_rate, replay_memory, logger_rate; tractor_cost and
 load_table_error (issue 14, docs/tractor.md); identify_cost (issue 15,
-docs/identification.md).  Every figure is a median over ``--repeats`` (>= 5 unless
+docs/identification.md); field_map (issue 23, docs/field.md).  Every figure is a median
+over ``--repeats`` (>= 5 unless
 ``--quick``) runs; baselines are measured interleaved with the thing they are compared with,
 so a noisy machine moves both.  Results go to ``--json`` (default
 ``$TMPDIR/tire_traction_bench.json``), never into the repository; generated bags and logs
@@ -47,7 +48,7 @@ os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
 NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve',
          'replay_rate', 'replay_memory', 'logger_rate', 'estimate_rate', 'tractor_cost',
-         'load_table_error', 'identify_cost', 'startup')
+         'load_table_error', 'identify_cost', 'startup', 'field_map')
 
 START_NS = 1_700_000_000 * 1_000_000_000
 OMEGA = 2.5                     # rad/s
@@ -1618,6 +1619,15 @@ def bench_startup(cfg):
                  samples=dict(estimator=got['estimator'], bare=got['bare'], ratios=ratios))]
 
 
+def bench_field_map(cfg):
+    """tire-traction map of the bundled field run against replay of the same bag
+    (interleaved, target <= 2x), cells/s, and the soil zones recovered over seeds;
+    bench/field_map.py, docs/field.md §4."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from field_map import run
+    return run(cfg)
+
+
 BENCHES = {
     'model_eval': bench_model_eval,
     'contact_solve': bench_contact_solve,
@@ -1632,6 +1642,7 @@ BENCHES = {
     'load_table_error': bench_load_table_error,
     'identify_cost': bench_identify_cost,
     'startup': bench_startup,
+    'field_map': bench_field_map,
 }
 
 

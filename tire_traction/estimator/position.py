@@ -60,7 +60,7 @@ class PositionWiring:
         self.core = core
         self.topic = topic
         self._dec = make_decoder("position", NAV_SAT_FIX)
-        self._series = _Series()
+        self._series = _Series(self)     # counts self.used (the fixes that served)
         self._meta = {}                # stamp -> (status, service, covariance type)
         self._pend: List[tuple] = []   # estimates waiting: (t, rx)
         self._last: Optional[int] = None   # newest in-order fix stamp
@@ -156,12 +156,10 @@ class PositionWiring:
 
     def _settle(self, t: int, rx: int) -> None:
         ser = self._series
-        before = sum(ser.u)
         v, _off = self._at(ser, t, self.core._tol, self._span)
         if any(v is x for x in self._no):
             self.unmatched += 1
             return
-        self.used += sum(ser.u) - before
         ts = ser.t
         i = bisect.bisect_left(ts, t)
         if i >= len(ts) or (i > 0 and t - ts[i - 1] <= ts[i] - t):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -20,6 +21,14 @@ def utm_epsg(longitude_deg: float, latitude_deg: float) -> int:
     """The EPSG code of the UTM zone (WGS84) holding a point."""
     zone = int(math.floor((longitude_deg + 180.0) / 6.0)) % 60 + 1
     return (32600 if latitude_deg >= 0 else 32700) + zone
+
+
+@lru_cache(maxsize=16)
+def _transformer(src: int, dst: int):
+    """A pyproj Transformer (lon/lat order), built once per pair (building one costs tens of
+    milliseconds)."""
+    from pyproj import Transformer
+    return Transformer.from_crs(src, dst, always_xy=True)
 
 
 @dataclass(frozen=True)
@@ -39,12 +48,10 @@ class Grid:
         return f"{self.epsg % 100}{'N' if self.epsg < 32700 else 'S'}"
 
     def _fwd(self):
-        from pyproj import Transformer
-        return Transformer.from_crs(4326, self.epsg, always_xy=True)
+        return _transformer(4326, self.epsg)
 
     def _inv(self):
-        from pyproj import Transformer
-        return Transformer.from_crs(self.epsg, 4326, always_xy=True)
+        return _transformer(self.epsg, 4326)
 
     def project(self, longitude_deg, latitude_deg):
         """(easting, northing) [m] of WGS84 points (arrays)."""

@@ -128,12 +128,18 @@ def _png(fmap, path: Path) -> None:
         lo, hi = lo - 1.0, hi + 1.0
     norm = colors.Normalize(lo, hi)
     cmap = matplotlib.colormaps["viridis"]
-    xs = [c.easting_m - e0 for c in cells] + [float(np.max(t[0])) - e0 for t in tracks]
-    ys = [c.northing_m - n0 for c in cells] + [float(np.max(t[1])) - n0 for t in tracks]
-    width = max(xs + [g.cell_m]) + g.cell_m
-    height = max(ys + [g.cell_m]) + g.cell_m
+    xs = [c.easting_m - e0 for c in cells] + [c.easting_m - e0 + g.cell_m for c in cells]
+    ys = [c.northing_m - n0 for c in cells] + [c.northing_m - n0 + g.cell_m for c in cells]
+    for t in tracks:
+        xs += [float(np.min(t[0])) - e0, float(np.max(t[0])) - e0]
+        ys += [float(np.min(t[1])) - n0, float(np.max(t[1])) - n0]
+    pad = 0.15 * g.cell_m
+    x_lo, x_hi = min(xs + [0.0]) - pad, max(xs + [g.cell_m]) + pad
+    y_lo, y_hi = min(ys + [0.0]) - 0.9 * g.cell_m, max(ys + [g.cell_m]) + pad
+    width = x_hi - x_lo
+    height = y_hi - y_lo
     fig_w = 10.0
-    fig_h = max(3.5, min(12.0, fig_w * height / width + 1.5))
+    fig_h = max(3.5, min(12.0, 0.8 * fig_w * height / width + 1.8))
     fig, ax = plt.subplots(figsize=(fig_w, fig_h))
     for c in cells:
         x, y = c.easting_m - e0, c.northing_m - n0
@@ -165,17 +171,18 @@ def _png(fmap, path: Path) -> None:
     sm = cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, fraction=0.035, pad=0.02)
     cb.set_label(f"{name} [{unit}]" if unit and unit != "-" else name)
-    # scale bar (lower left, below the cells) and north arrow
+    # scale bar (lower left, below the cells) and north arrow (upper right)
     bar = _nice(width / 4)
-    yb = -0.45 * g.cell_m
-    ax.plot([0, bar], [yb, yb], color="black", lw=3, solid_capstyle="butt", zorder=5)
-    ax.text(bar / 2, yb - 0.12 * g.cell_m, f"{bar:g} m", ha="center", va="top", fontsize=8)
-    ax.annotate("N", xy=(width - 0.3 * g.cell_m, height - 0.1 * g.cell_m),
-                xytext=(width - 0.3 * g.cell_m, height - 0.7 * g.cell_m),
+    xb, yb = x_lo + pad, y_lo + 0.5 * g.cell_m
+    ax.plot([xb, xb + bar], [yb, yb], color="black", lw=3, solid_capstyle="butt", zorder=5)
+    ax.text(xb + bar / 2, yb - 0.1 * g.cell_m, f"{bar:g} m", ha="center", va="top",
+            fontsize=8)
+    ax.annotate("N", xy=(x_hi - 0.4 * g.cell_m, yb + 0.45 * g.cell_m),
+                xytext=(x_hi - 0.4 * g.cell_m, yb - 0.15 * g.cell_m),
                 arrowprops={"arrowstyle": "-|>", "color": "black"}, ha="center",
-                fontsize=9, weight="bold")
-    ax.set_xlim(-0.5 * g.cell_m, width)
-    ax.set_ylim(-0.9 * g.cell_m, height)
+                va="top", fontsize=9, weight="bold")
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
     ax.set_aspect("equal")
     ax.set_xlabel(f"east [m] from E {e0:.0f} (UTM {g.zone}, EPSG:{g.epsg})")
     ax.set_ylabel(f"north [m] from N {n0:.0f}")
@@ -184,7 +191,8 @@ def _png(fmap, path: Path) -> None:
                  f"{nd} of {len(cells)} cells determined (hatched: undetermined)",
                  fontsize=9.5)
     if tracks:
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
+                  frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
