@@ -66,6 +66,29 @@ def time_rows(repeats: int, tmp: Path) -> dict:
                 passed=statistics.median(ratios) <= 2.0)
 
 
+def cli_rows(repeats: int, tmp: Path) -> dict:
+    """The same comparison as two fresh processes (``python -m tire_traction.cli.main map
+    ...`` / ``replay ...``: imports included), interleaved; wall time."""
+    import os
+    import subprocess
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    base = [sys.executable, '-m', 'tire_traction.cli.main']
+    cmds = {'map': base + ['map', str(BAG), '--params', str(PARAMS), '--out',
+                           str(tmp / 'map_cli'), '--force', '--quiet'],
+            'replay': base + ['replay', str(BAG), '--params', str(PARAMS), '--quiet']}
+    t = {'map': [], 'replay': []}
+    for rep in range(repeats):
+        order = ['replay', 'map'] if rep % 2 == 0 else ['map', 'replay']
+        for k in order:
+            t0 = time.perf_counter()
+            subprocess.run(cmds[k], env=env, check=True, stdout=subprocess.DEVNULL)
+            t[k].append(time.perf_counter() - t0)
+    ratios = [m / r for m, r in zip(t['map'], t['replay'])]
+    return dict(map_s=t['map'], replay_s=t['replay'], ratios=ratios,
+                ratio=statistics.median(ratios), value=statistics.median(t['map']),
+                baseline=statistics.median(t['replay']))
+
+
 def zone_rows(seeds: int, tmp: Path) -> dict:
     from tire_traction.cli.common import load_node_params
     from tire_traction.field import build_field_map
@@ -109,6 +132,7 @@ def run(cfg) -> list:
     tmp = Path(cfg.tmp) / 'field_map'
     tmp.mkdir(parents=True, exist_ok=True)
     t = time_rows(cfg.repeats, tmp)
+    c = cli_rows(cfg.repeats, tmp)
     z = zone_rows(4 if cfg.quick else 20, tmp)
     rows = [dict(name=t['name'], what='tire-traction map of bags/field_zones (the core over the '
                  f'bag, segmentation, {t["cells"]} cells, soil fits, 3 files): s; '
@@ -119,6 +143,12 @@ def run(cfg) -> list:
                  ratio=t['ratio'], target='<= 2.0x replay', passed=t['passed'],
                  extra=dict(cells=t['cells'], cells_per_s=t['cells_per_s']),
                  samples=dict(map_s=t['map_s'], replay_s=t['replay_s'], ratios=t['ratios'])),
+            dict(name='field_map[cli, info]', what='the same as two fresh processes '
+                 '(tire-traction map / replay, imports included), wall s; per-repeat ratios '
+                 f'{min(c["ratios"]):.2f}-{max(c["ratios"]):.2f}', value=c['value'], unit='s',
+                 baseline=c['baseline'], baseline_what='tire-traction replay, fresh process',
+                 ratio=c['ratio'], target='(info)', passed=True, info_only=True,
+                 samples=dict(map_s=c['map_s'], replay_s=c['replay_s'])),
             dict(name=z['name'], what=f'{z["seeds"]} seeds of the field run: determined cells '
                  f'whose 95 % interval holds the zone truth ({z["covered"]}/{z["determined"]}; '
                  f'{z["per_zone"]})', value=z['value'], unit='', baseline=None,
@@ -143,6 +173,10 @@ def main(argv=None) -> int:
                   f'{t["ratio"]:.2f} (per repeat {min(t["ratios"]):.2f}-{max(t["ratios"]):.2f}),'
                   f' {t["cells"]} cells, {t["cells_per_s"]:.1f} cells/s: '
                   f'{"PASS" if t["passed"] else "MISS"} (<= 2)')
+            c = cli_rows(a.repeats, tmp)
+            print(f'field_map[cli]: map {c["value"]:.2f} s, replay {c["baseline"]:.2f} s, '
+                  f'ratio {c["ratio"]:.2f} (per repeat {min(c["ratios"]):.2f}-'
+                  f'{max(c["ratios"]):.2f}) (info)')
         if not a.skip_zones:
             z = zone_rows(a.seeds, tmp)
             print(f'field_map[zones]: {z["covered"]}/{z["determined"]} determined cells hold '
