@@ -59,6 +59,10 @@ def test_node_pairs_gnss_position_and_reads_enu_velocity(ros_env, tmp_path):
                 break
             time.sleep(0.2)
         assert all(counts.get(t, -1) == sent[t] for t in INPUTS), (counts, sent)
+        end = time.monotonic() + 15          # a /diagnostics after the last fix (1 s period)
+        while time.monotonic() < end and log_counts(tmp_path / 'logs')[1].get(
+                '/diagnostics', 0) < 2:
+            time.sleep(0.2)
     finally:
         node.send_signal(signal.SIGINT)
         out = node.communicate(timeout=30)[0].decode(errors='replace')
