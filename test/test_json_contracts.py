@@ -23,6 +23,8 @@ from pathlib import Path
 import pytest
 
 jsonschema = pytest.importorskip('jsonschema')
+#: one worker runs the module (make test: --dist loadgroup), so the commands run once
+pytestmark = pytest.mark.xdist_group('json_contracts')
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
