@@ -150,3 +150,44 @@ def test_offline_commands_take_the_topics_from_the_params_file(tmp_path, capsys)
     out = tmp_path / 'c.yaml'
     assert calibrate.main([bag, '--params', cfg, '--out', str(out)]) == 0
     assert 'soil' in out.read_text()
+
+
+def test_a_bag_written_by_the_mcap_ros2_writer(tmp_path):
+    """The same inputs serialised by mcap_ros2's writer (another CDR encoder) into a bare
+    .mcap file: NavSatFix and TwistWithCovarianceStamped decode to the same slip and
+    positions as the rosbags-written bag (driving north-west)."""
+    from mcap_ros2.writer import Writer
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    src, _ = write_gnss_run(tmp_path / 'src', heading_deg=315.0, fix_offset_s=0.04)
+    store = get_typestore(Stores.ROS2_JAZZY)
+
+    def plain(x):
+        if hasattr(x, '__dataclass_fields__'):
+            return {k: plain(getattr(x, k)) for k in x.__dataclass_fields__
+                    if k != '__msgtype__'}
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        return x
+    out = tmp_path / 'other.mcap'
+    with open(out, 'wb') as f, AnyReader([src]) as r:
+        w = Writer(f)
+        schemas = {c.topic: w.register_msgdef(c.msgtype, store.generate_msgdef(
+            c.msgtype, ros_version=2)[0]) for c in r.connections}
+        for c, t, raw in r.messages():
+            w.write_message(c.topic, schemas[c.topic], plain(r.deserialize(raw, c.msgtype)),
+                            log_time=t, publish_time=t)
+        w.finish()
+    p = _params(tmp_path)
+    a = _estimate(tmp_path, src, 'oa', p)
+    b = _estimate(tmp_path, out, 'ob', p)
+    for topic in (NS + 'slip', NS + 'position'):
+        ra, rb = _read(a, topic), _read(b, topic)
+        assert len(ra) == len(rb) > 100
+        for (ta, ma), (tb, mb) in zip(ra, rb):
+            assert ta == tb
+            if topic.endswith('slip'):
+                assert (ma.vector.x, ma.vector.z) == (mb.vector.x, mb.vector.z)
+                assert mb.vector.z == pytest.approx(1.6, abs=1e-9)
+            else:
+                assert (ma.latitude, ma.longitude) == (mb.latitude, mb.longitude)
