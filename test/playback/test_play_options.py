@@ -24,6 +24,9 @@ REFUSED = [
     (['--qos-depth', '5001'], "--qos-depth: '5001' is not an integer in [1, 5000] (Fast DDS "
                               'keeps at most 5000)'),
     (['--wait-subscribers', '-1'], "--wait-subscribers: '-1' is not an integer >= 0"),
+    # argparse's own refusals, in one line too
+    (['--qos-depth', 'many'], "argument --qos-depth: invalid int value: 'many'"),
+    (['--wait-timeout'], 'argument --wait-timeout: expected one argument'),
 ]
 
 
@@ -41,3 +44,9 @@ def test_out_of_range_option_is_one_line_exit_2(args, message, capsys):
 def test_the_edges_of_the_ranges_are_accepted(args):
     a = play.parse([BAG, *args])
     assert a.rate >= 0.0 and 1 <= a.qos_depth <= 5000 and a.max_msgs_per_s > 0
+
+
+def test_no_bag_is_one_line_exit_2(capsys):
+    assert play.main([]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        'play: error: the following arguments are required: bag']

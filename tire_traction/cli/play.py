@@ -51,6 +51,10 @@ def parse(argv: List[str]) -> argparse.Namespace:
     p.add_argument('--wait-timeout', type=float, default=10.0,
                    help='seconds to wait for --wait-subscribers (default 10)')
     p.add_argument('--quiet', action='store_true', help='no summary line')
+
+    def refuse(message):          # argparse's own errors (a value that is no number, ...)
+        raise OptionError(message)
+    p.error = refuse
     a = p.parse_args(argv)
     raw, a.rate = a.rate, 0.0 if str(a.rate).lower() == 'max' else _float(a.rate)
     checks = (
