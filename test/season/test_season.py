@@ -321,3 +321,121 @@ def test_killed_worker_fails_its_bag_alone_and_interrupted_season_resumes(bags, 
     doc = _doc(out)
     assert len(doc['runs']) == 4 and all(r['cached'] for r in doc['runs'])
     assert '4 scored (4 from the cache)' in p.stdout
+
+
+# ----------------------------------------------------------------------------- report.html
+_PROBE = """<script>
+window.addEventListener('load', () => {
+  // the load event waits for every image: by now each is decoded, or broken (width 0)
+  const imgs = Array.from(document.images);
+  const fetched = performance.getEntriesByType('resource').map(e => e.name)
+      .filter(n => !n.startsWith('data:'));
+  const out = document.createElement('pre');
+  out.id = 'probe';
+  out.textContent = JSON.stringify({
+      images: imgs.length,
+      decoded: imgs.filter(i => i.complete && i.naturalWidth > 0).length,
+      widths: imgs.map(i => i.naturalWidth), fetched: fetched});
+  document.body.appendChild(out);
+});
+</script>"""
+
+
+def test_report_is_one_self_contained_page_that_a_browser_renders(scored, tmp_path):
+    """The page has no script, no external reference; loaded in headless Chromium (no
+    network: every host resolves to nothing), every image decodes and nothing is fetched."""
+    import re
+    from html.parser import HTMLParser
+    out, doc = scored
+    page = (out / 'report.html').read_text()
+    refs, tags = [], []
+
+    class P(HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            tags.append(tag)
+            refs.extend(v for k, v in attrs if k in ('src', 'href', 'srcset', 'data', 'action'))
+    P().feed(page)
+    assert not {'script', 'link', 'iframe', 'object', 'embed'} & set(tags)
+    assert refs and all(r.startswith('data:image/png;base64,') for r in refs)
+    assert 'url(' not in page and '@import' not in page
+    for r in doc['runs']:                      # every run in the table, its plot drawn
+        assert f'<h3>{r["bag"]}</h3>' in page
+    assert page.count('<img ') == len(doc['runs']) + len(doc['fields'])
+    assert re.search(r'soil\.cohesion_kpa \(95 % CI\)', page)
+
+    probe = tmp_path / 'probe.html'
+    probe.write_text(page.replace('</body>', _PROBE + '</body>'))
+    chromium = shutil.which('chromium') or shutil.which('chromium-browser')
+    assert chromium, 'chromium is not installed (Debian package chromium)'
+    p = subprocess.run([chromium, '--headless', '--no-sandbox', '--disable-gpu',
+                        '--no-first-run', '--disable-extensions', '--disable-sync',
+                        '--host-resolver-rules=MAP * ~NOTFOUND', '--virtual-time-budget=20000',
+                        f'--user-data-dir={tmp_path / "profile"}', '--dump-dom',
+                        probe.as_uri()], capture_output=True, text=True, timeout=120)
+    m = re.search(r'<pre id="probe">(.*?)</pre>', p.stdout)
+    assert m, (p.returncode, p.stderr[-2000:])
+    res = json.loads(html_unescape(m.group(1)))
+    assert res['images'] == page.count('<img ') and res['decoded'] == res['images']
+    assert all(w > 100 for w in res['widths'])
+    assert res['fetched'] == []
+
+
+def html_unescape(text):
+    import html
+    return html.unescape(text)
+
+
+# ----------------------------------------------------------------------------- Dask
+def _stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
+
+
+def test_scheduler_gives_the_local_results(scored, bags, tmp_path):
+    """A real ``dask scheduler`` and ``dask worker`` (2 processes, 1 thread each) on
+    127.0.0.1, started here; the season on it equals the local pool's, run for run."""
+    dask = Path(sys.executable).with_name('dask')
+    sf = tmp_path / 'scheduler.json'
+    procs = []
+    try:
+        procs.append(subprocess.Popen(
+            [str(dask), 'scheduler', '--host', '127.0.0.1', '--port', '0', '--no-dashboard',
+             '--scheduler-file', str(sf)], env=ENV, cwd=tmp_path,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        address = _until(lambda: sf.exists() and json.loads(sf.read_text() or '{}')
+                         .get('address'), 60, 'the scheduler file')
+        procs.append(subprocess.Popen(
+            [str(dask), 'worker', address, '--nworkers', '2', '--nthreads', '1',
+             '--no-dashboard', '--local-directory', str(tmp_path / 'dask')], env=ENV,
+            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        assert address.startswith('tcp://127.0.0.1:')
+        out = tmp_path / 'out'
+        p = subprocess.run([sys.executable, '-m', 'tire_traction.cli', 'season',
+                            str(bags / 'bags'), '--tractor-params', f'mfwd={MFWD}', '--out',
+                            str(out), '--scheduler', address], env=ENV, capture_output=True,
+                           text=True, timeout=300)
+        assert p.returncode == 0, p.stderr[-3000:]
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+    doc = _doc(out)
+    assert doc['scheduler'] == address
+    local = scored[1]
+    assert [r['bag'] for r in doc['runs']] == [r['bag'] for r in local['runs']]
+    pids = set()
+    for a, b in zip(local['runs'], doc['runs']):
+        assert b['cached'] is False
+        assert {k: v for k, v in a.items() if k not in VOLATILE} == \
+            {k: v for k, v in b.items() if k not in VOLATILE}
+        pids.add(b['worker'])
+    # scored by the Dask workers, not by the season's process
+    assert all(int(w.rsplit(':', 1)[1]) not in (os.getpid(),) for w in pids)
+    assert doc['fields'] == local['fields'] and doc['tractors'] == local['tractors']

@@ -56,6 +56,9 @@ def _parser():
                     help="give up connecting to --scheduler after S seconds (default 10)")
     ap.add_argument("--out", default="season_out", metavar="DIR",
                     help="output and cache directory (default season_out)")
+    ap.add_argument("--report-plots", type=int, default=200, metavar="N",
+                    help="draw the fig. 6 / efficiency plots of at most N runs in "
+                         "report.html (default 200; the rest are in season.json)")
     add_run_arguments(ap)
     return ap
 
@@ -105,6 +108,8 @@ def main(argv=None) -> int:
     jobs = default_jobs() if args.jobs is None else args.jobs
     if jobs < 1:
         return error(PROG, f"--jobs {args.jobs}: must be >= 1")
+    if args.report_plots < 0:
+        return error(PROG, f"--report-plots {args.report_plots}: must be >= 0")
     if not args.scheduler_timeout > 0:
         return error(PROG, f"--scheduler-timeout {args.scheduler_timeout}: must be > 0 s")
     if args.scheduler and "://" not in args.scheduler:
@@ -206,11 +211,8 @@ def main(argv=None) -> int:
     doc = season_document(runs, meta)
     write_atomic(out / "season.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
     write_csv(out / "season.csv", doc)
-    try:
-        from tire_traction.season.report import write_report
-        write_report(out / "report.html", doc)
-    except ImportError:          # the report module comes with the next step
-        pass
+    from tire_traction.season.report import write_report
+    write_report(out / "report.html", doc, args.report_plots)
     failed = [r for r in runs if r["status"] != "ok"]
     for r in runs:
         for w in r.get("warnings") or ():
@@ -218,8 +220,7 @@ def main(argv=None) -> int:
                 warn(PROG, f"{r['bag']}: {w}")
     print(f"{PROG}: {len(runs)} bag(s): {doc['scored']} scored ({doc['cached']} from the "
           f"cache), {len(failed)} failed; wrote {out / 'season.json'}, "
-          f"{out / 'season.csv'}" + (f", {out / 'report.html'}"
-                                     if (out / 'report.html').exists() else ""))
+          f"{out / 'season.csv'}, {out / 'report.html'}")
     for r in failed:
         print(f"{PROG}: failed: {r['error']}", file=sys.stderr)
     return 1 if failed else 0

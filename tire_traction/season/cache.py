@@ -3,12 +3,13 @@ set-up, written atomically (a temporary name in the same directory, then ``os.re
 so an interrupted season (Ctrl-C, a killed worker, a power cut) loses no finished result
 and never leaves a half-written one.
 
-The key (:func:`cache_key`) is the sha256 of: the bag's files with their sizes and
-modification times [ns], the parameter file's content (sha256), the model kinds, the
-calibrated kind, the run options, whether maps are made, the package version and the cache
-format.  Anything else that changes a result changes one of these (a new package version
-for new code).  A failure is cached only when it is the bag's own (damaged, wrong topics):
-a worker that died, or an internal error, is tried again by the next call.
+The key (:func:`cache_key`) is the sha256 of: the bag's path, its files with their sizes
+and modification times [ns], the parameter file's content (sha256), the model kinds, the
+calibrated kind, the run options, whether maps are made, the package version, the versions
+of the season, replay and calibrate documents and the cache format.  Anything else that
+changes a result changes one of these (a new package version for new code).  A failure is
+cached only when it is the bag's own (damaged, wrong topics): a worker that died, or an
+internal error, is tried again by the next call.
 """
 from __future__ import annotations
 
@@ -22,13 +23,15 @@ from .. import __version__
 
 __all__ = ["CACHE_FORMAT", "cache_key", "ResultCache", "write_atomic"]
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 
 
 def cache_key(entry, task) -> str:
     """The cache key (hex) of ``task`` (a :class:`~.work.BagTask`) on the bag ``entry``
     (a :class:`~.discover.BagEntry`)."""
+    from ..schemas import version
     ident = {"format": CACHE_FORMAT, "version": __version__,
+             "documents": [version(n) for n in ("season", "replay", "calibrate")],
              "bag": entry.path,
              "files": [list(f) for f in entry.files],
              "params": task.params_digest, "models": list(task.models),

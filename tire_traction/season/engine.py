@@ -175,7 +175,7 @@ def _run_dask(tasks, client, on_result) -> None:
             fut = client.submit(score_bag, task, pure=False, retries=0,
                                 key=f"tire-traction-season-{os.getpid()}-{i}")
             futures[fut] = (i, task)
-        for fut in as_completed(futures):
+        for fut in as_completed(list(futures), loop=client.loop):
             i, task = futures[fut]
             try:
                 result = fut.result()
