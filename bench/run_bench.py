@@ -9,8 +9,9 @@ Usage::
 Names: estimator_rate, estimator_cpu (attribution, info only), estimator_latency, model_eval,
 contact_solve, replay_rate, estimate_rate, replay_memory, logger_rate; tractor_cost and
 load_table_error (issue 14, docs/tractor.md); identify_cost (issue 15,
-docs/identification.md); field_map (issue 23, docs/field.md).  Every figure is a median
-over ``--repeats`` (>= 5 unless
+docs/identification.md); field_map (issue 23, docs/field.md); season_jobs, season_dask,
+season_per_bag, season_scaling (issue 24, docs/season.md; bench/season_bench.py).  Every
+figure is a median over ``--repeats`` (>= 5 unless
 ``--quick``) runs; baselines are measured interleaved with the thing they are compared with,
 so a noisy machine moves both.  Results go to ``--json`` (default
 ``$TMPDIR/tire_traction_bench.json``), never into the repository; generated bags and logs
@@ -48,7 +49,8 @@ os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
 NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve',
          'replay_rate', 'replay_memory', 'logger_rate', 'estimate_rate', 'tractor_cost',
-         'load_table_error', 'identify_cost', 'startup', 'field_map')
+         'load_table_error', 'identify_cost', 'startup', 'field_map', 'season_jobs',
+         'season_dask', 'season_per_bag', 'season_scaling')
 
 START_NS = 1_700_000_000 * 1_000_000_000
 OMEGA = 2.5                     # rad/s
@@ -1628,6 +1630,15 @@ def bench_field_map(cfg):
     return run(cfg)
 
 
+def _season_bench(name):
+    def run(cfg):
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from season_bench import BENCHES as SEASON
+        return SEASON[name](cfg)
+    run.__name__ = f'bench_{name}'
+    return run
+
+
 BENCHES = {
     'model_eval': bench_model_eval,
     'contact_solve': bench_contact_solve,
@@ -1643,6 +1654,8 @@ BENCHES = {
     'identify_cost': bench_identify_cost,
     'startup': bench_startup,
     'field_map': bench_field_map,
+    **{n: _season_bench(n) for n in ('season_jobs', 'season_dask', 'season_per_bag',
+                                      'season_scaling')},
 }
 
 

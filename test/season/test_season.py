@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 MFWD = str(config_path('mfwd_tractor.yaml'))
 ENV = {**os.environ, 'PYTHONPATH': str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', '')}
 #: per-call keys of a run (not numbers of the bag)
-VOLATILE = {'cached', 'elapsed_s', 'worker'}
+VOLATILE = {'cached', 'elapsed_s', 'cpu_s', 'worker'}
 
 
 @pytest.fixture(scope='module')

@@ -24,6 +24,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import uuid
 from collections import deque
 from multiprocessing.connection import wait
 from typing import Callable, Sequence, Tuple
@@ -170,10 +171,11 @@ def open_client(scheduler: str, timeout_s: float = 10.0):
 def _run_dask(tasks, client, on_result) -> None:
     from distributed import as_completed
     futures = {}
+    tag = uuid.uuid4().hex[:12]          # keys unique to this call
     try:
         for i, task in tasks:
             fut = client.submit(score_bag, task, pure=False, retries=0,
-                                key=f"tire-traction-season-{os.getpid()}-{i}")
+                                key=f"tire-traction-season-{tag}-{i}")
             futures[fut] = (i, task)
         for fut in as_completed(list(futures), loop=client.loop):
             i, task = futures[fut]
@@ -185,8 +187,10 @@ def _run_dask(tasks, client, on_result) -> None:
                        else f"Dask task failed ({name}: {exc})")
                 result = worker_died(task.bag, why)
             on_result(i, result)
-    finally:
-        client.cancel(list(futures))
+    finally:                             # interrupted: nothing left running for us
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
 
 
 def run_season(tasks: Sequence[Tuple[int, BagTask]], on_result: Callable[[int, dict], None],

@@ -175,8 +175,9 @@ def failure_result(task, msg) -> dict:
 def score_bag(task: BagTask) -> dict:
     """Score one bag; the result (JSON-ready) has ``status`` ``ok`` or ``failed`` (with
     ``error``: the reason, as ``tire-traction replay`` words it), the run's numbers,
-    ``elapsed_s`` (compute time [s]) and ``worker`` (host:pid)."""
-    t0 = time.perf_counter()
+    ``elapsed_s`` (wall time [s]), ``cpu_s`` (CPU time of the worker's process [s]) and
+    ``worker`` (host:pid)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         out = _score(task)
     except BagError as exc:
@@ -189,5 +190,6 @@ def score_bag(task: BagTask) -> dict:
         out = failure_result(task, f"{task.bag}: internal error: {type(exc).__name__}: {exc}")
         out["transient"] = True
     out["elapsed_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.process_time() - c0
     out["worker"] = f"{os.uname().nodename}:{os.getpid()}"
     return out
