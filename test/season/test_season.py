@@ -21,11 +21,13 @@ from rosbags.rosbag2 import Reader
 
 from tire_traction import schemas
 from tire_traction.cli import calibrate, make_bag, replay, season
-from tire_traction.resources import config_path
+from tire_traction.cli import map as map_cli
+from tire_traction.resources import bag_path, config_path
 from tire_traction.synth.season import FIELDS, TRACTORS
 
 ROOT = Path(__file__).resolve().parents[2]
 MFWD = str(config_path('mfwd_tractor.yaml'))
+FIELD = str(config_path('field_zones.yaml'))
 ENV = {**os.environ, 'PYTHONPATH': str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', '')}
 #: per-call keys of a run (not numbers of the bag)
 VOLATILE = {'cached', 'elapsed_s', 'cpu_s', 'worker'}
@@ -153,6 +155,34 @@ def test_season_csv_has_one_row_per_run(scored):
         assert float(row['soil.cohesion_kpa']) == \
             r['calibration']['parameters']['soil.cohesion_kpa']['value']
         assert row['status'] == 'ok' and row['error'] == ''
+
+
+@pytest.fixture(scope='module')
+def field_season(tmp_path_factory):
+    """The bundled field run (GNSS position, two soil zones) as a season of one bag."""
+    out = tmp_path_factory.mktemp('field') / 'out'
+    assert _season([bag_path('field_zones'), '--params', FIELD, '--calibrate', 'none',
+                    '--jobs', '1', '--out', out]) == 0
+    return out, _doc(out)
+
+
+def test_field_map_equals_tire_traction_map(field_season, tmp_path, capsys):
+    out, doc = field_season
+    run, = doc['runs']
+    assert run['status'] == 'ok' and run['map_skipped'] is None
+    assert run['calibration'] is None and 'calibration off' in run['calibration_skipped']
+    assert map_cli.main([run['bag'], '--params', FIELD, '--out', str(tmp_path / 'm'),
+                         '--quiet']) == 0
+    capsys.readouterr()
+    assert json.loads((tmp_path / 'm' / 'map.geojson').read_text()) == run['map']
+    schemas.validate(run['map'], 'map')
+    assert len(run['map']['features']) > 0
+    page = (out / 'report.html').read_text()
+    assert 'map of field (none)' in page                # the map drawn in the report
+    # and the season's replay of the bag is replay's with the same params (GNSS velocity)
+    j = tmp_path / 'r.json'
+    assert replay.main([run['bag'], '--params', FIELD, '--json', str(j), '--quiet']) == 0
+    assert json.loads(j.read_text()) == run['replay']
 
 
 def test_rerun_is_cached_a_damaged_bag_fails_alone_new_bags_computed(scored, bags, capsys):
@@ -341,12 +371,14 @@ window.addEventListener('load', () => {
 </script>"""
 
 
-def test_report_is_one_self_contained_page_that_a_browser_renders(scored, tmp_path):
+@pytest.mark.parametrize('which', ['season', 'field'])
+def test_report_is_one_self_contained_page_that_a_browser_renders(which, request, tmp_path):
     """The page has no script, no external reference; loaded in headless Chromium (no
-    network: every host resolves to nothing), every image decodes and nothing is fetched."""
+    network: every host resolves to nothing), every image decodes and nothing is fetched
+    (the synthetic season; the field run, whose page has its map)."""
     import re
     from html.parser import HTMLParser
-    out, doc = scored
+    out, doc = request.getfixturevalue('scored' if which == 'season' else 'field_season')
     page = (out / 'report.html').read_text()
     refs, tags = [], []
 
@@ -360,8 +392,14 @@ def test_report_is_one_self_contained_page_that_a_browser_renders(scored, tmp_pa
     assert 'url(' not in page and '@import' not in page
     for r in doc['runs']:                      # every run in the table, its plot drawn
         assert f'<h3>{r["bag"]}</h3>' in page
-    assert page.count('<img ') == len(doc['runs']) + len(doc['fields'])
-    assert re.search(r'soil\.cohesion_kpa \(95 % CI\)', page)
+    maps = sum(1 for f in doc['fields'] if any(r['map'] for r in doc['runs']
+                                                 if r['field'] == f))
+    soil = sum(1 for f in doc['fields'].values() if f['soil'])
+    assert page.count('<img ') == len(doc['runs']) + soil + maps
+    if which == 'season':
+        assert re.search(r'soil\.cohesion_kpa \(95 % CI\)', page) and soil == 2
+    else:
+        assert maps == 1
 
     probe = tmp_path / 'probe.html'
     probe.write_text(page.replace('</body>', _PROBE + '</body>'))

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import AnalysisError
 
 __all__ = ["jsonable", "parse_models", "load_params", "segmentation_config", "run_topics",
-           "node_value",
+           "node_value", "load_node_params",
            "apply_tractor", "tractor_setup", "tractor_header", "run_models", "run_topics_for",
            "ReplayRun", "replay_run", "replay_document", "calibrate_run", "calibrate_document"]
 
@@ -61,6 +61,25 @@ def load_params(path=None, overrides=None) -> dict:
     if overrides:
         p.update(overrides)
     return validate(p)
+
+
+def load_node_params(path=None, overrides=None) -> dict:
+    """The node's view of a params file, as ``tire-traction estimate`` runs the core: model
+    defaults and node parameter defaults, updated from the file's model, node, vehicle and
+    ``identify.*`` / ``map.*`` entries, then ``overrides`` (e.g. topic flags); the model
+    parameters validated.  ParameterError (one line, file and line) / OSError otherwise."""
+    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
+                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
+    from ..config.params_file import NODE_FILE_NAMES
+    params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
+    if path:
+        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+        params.update({k: v for k, v in found.items()
+                       if k in PARAMETERS or k in NODE_PARAMETERS
+                       or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
+    params.update(overrides or {})
+    params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
+    return params
 
 
 def node_value(opts, name: str):

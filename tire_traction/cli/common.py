@@ -8,6 +8,7 @@ import sys
 
 from ..analysis.runscore import (apply_tractor, jsonable, run_topics, segmentation_config,
                                  tractor_header, tractor_setup)
+from ..analysis.runscore import load_node_params
 from ..analysis.runscore import load_params as load_model_params
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
@@ -82,25 +83,6 @@ def add_run_arguments(ap, segmentation: bool = True) -> None:
                     help="plough working at or above this drawbar force [N] (default 500)")
     ap.add_argument("--min-speed", type=float, default=0.2, metavar="M/S",
                     help="tractor moving at or above this ground speed [m/s] (default 0.2)")
-
-
-def load_node_params(path=None, overrides=None) -> dict:
-    """The node's view of a params file, as ``tire-traction estimate`` runs the core: model
-    defaults and node parameter defaults, updated from the file's model, node, vehicle and
-    ``identify.*`` / ``map.*`` entries, then ``overrides`` (e.g. topic flags); the model
-    parameters validated.  ParameterError (one line, file and line) / OSError otherwise."""
-    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
-                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
-    from ..config.params_file import NODE_FILE_NAMES
-    params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
-    if path:
-        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
-        params.update({k: v for k, v in found.items()
-                       if k in PARAMETERS or k in NODE_PARAMETERS
-                       or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
-    params.update(overrides or {})
-    params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
-    return params
 
 
 def check_outputs(options: dict, force: bool):

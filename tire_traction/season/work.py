@@ -26,9 +26,9 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 
 from ..analysis.runscore import (apply_tractor, calibrate_document, calibrate_run, jsonable,
-                                 load_params, replay_document, replay_run, run_models,
-                                 run_topics, run_topics_for, segmentation_config,
-                                 tractor_header, tractor_setup)
+                                 load_node_params, load_params, replay_document,
+                                 replay_run, run_models, run_topics, run_topics_for,
+                                 segmentation_config, tractor_header, tractor_setup)
 from ..bagio import BagError
 from ..errors import TireTractionError
 
@@ -36,11 +36,14 @@ __all__ = ["RUN_OPTION_DEFAULTS", "CURVE_SLIP", "MIN_CALIBRATION_PASSES", "BagTa
            "score_bag", "solved_models", "failure_result",
            "file_digest"]
 
-#: replay's and calibrate's run options and their defaults (cli.common.add_run_arguments)
-RUN_OPTION_DEFAULTS = {"wheel_topic": "wheel_speed", "ground_speed_topic": "ground_speed",
-                       "force_topic": "drawbar_force", "namespace": "", "joint": None,
-                       "rolling_radius": 0.79, "windows": 9, "trim": (5.0, 0.0),
-                       "force_threshold": 500.0, "min_speed": 0.2}
+#: replay's and calibrate's run options and their defaults (cli.common.add_run_arguments;
+#: None: the params file's node value, else the node's default)
+RUN_OPTION_DEFAULTS = {"wheel_topic": None, "ground_speed_topic": None, "force_topic": None,
+                       "namespace": "", "joint": None, "rolling_radius": None, "windows": 9,
+                       "trim": (5.0, 0.0), "force_threshold": 500.0, "min_speed": 0.2}
+#: run option -> the node parameter it overrides in the field map's parameters
+_MAP_TOPICS = {"wheel_topic": "wheel_speed_topic", "ground_speed_topic": "ground_speed_topic",
+               "force_topic": "drawbar_force_topic"}
 #: the slips [-] of the model curves in the report (replay's --plot grid)
 CURVE_SLIP = np.linspace(0.0, 0.35, 141)
 #: calibrate where the run has at least this many usable passes (and one more than the
@@ -88,18 +91,21 @@ def _finite_mean(values) -> Optional[float]:
     return float(np.mean(v)) if v else None
 
 
-def _map_step(task, params):
-    """(geojson or None, reason it was skipped or None)."""
+def _map_step(task, opts):
+    """(geojson or None, reason it was skipped or None): ``tire-traction map BAG`` with the
+    params file and the topic options of the season."""
     if not task.field_map:
         return None, "field maps off (--no-map)"
     try:
         from ..field import FieldError, build_field_map, has_position
     except ImportError:
-        return None, "no field map: tire_traction.field is not available in this version"
+        return None, "no field map: the field-map module is not in this version"
+    params = load_node_params(task.params, {n: getattr(opts, o) for o, n in _MAP_TOPICS.items()
+                                            if getattr(opts, o) is not None})
     try:
-        if not has_position(task.bag, params):
-            return None, "no position topic in the bag"
-        fm = build_field_map([task.bag], params, progress=False)
+        if not has_position(task.bag, params, opts.namespace):
+            return None, "no field map: the bag has no position topic"
+        fm = build_field_map([task.bag], params, progress=False, namespace=opts.namespace)
         return jsonable(fm.geojson()), None
     except FieldError as exc:
         return None, f"no field map: {exc}"
@@ -139,7 +145,7 @@ def _score(task: BagTask) -> dict:
             except TireTractionError as exc:
                 cal_skipped = f"calibration failed: {exc}"
 
-    geojson, map_skipped = _map_step(task, params)
+    geojson, map_skipped = _map_step(task, opts)
     result = run.result
     curves = {k: {"net_traction_n": np.asarray(m.net_traction(CURVE_SLIP), float),
                   "efficiency": np.asarray(m.efficiency(CURVE_SLIP), float)}
