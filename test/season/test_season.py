@@ -378,8 +378,8 @@ def test_report_is_one_self_contained_page_that_a_browser_renders(which, request
     (the synthetic season; the field run, whose page has its map)."""
     import re
     from html.parser import HTMLParser
-    out, doc = request.getfixturevalue('scored' if which == 'season' else 'field_season')
-    page = (out / 'report.html').read_text()
+    out, _ = request.getfixturevalue('scored' if which == 'season' else 'field_season')
+    page, doc = (out / 'report.html').read_text(), _doc(out)   # (another test may rerun it)
     refs, tags = [], []
 
     class P(HTMLParser):
@@ -390,12 +390,14 @@ def test_report_is_one_self_contained_page_that_a_browser_renders(which, request
     assert not {'script', 'link', 'iframe', 'object', 'embed'} & set(tags)
     assert refs and all(r.startswith('data:image/png;base64,') for r in refs)
     assert 'url(' not in page and '@import' not in page
+    ok = [r for r in doc['runs'] if r['status'] == 'ok']
     for r in doc['runs']:                      # every run in the table, its plot drawn
-        assert f'<h3>{r["bag"]}</h3>' in page
+        assert f'<td class="l">{Path(r["bag"]).name}</td>' in page
+        assert (f'<h3>{r["bag"]}</h3>' in page) == (r['status'] == 'ok')
     maps = sum(1 for f in doc['fields'] if any(r['map'] for r in doc['runs']
                                                  if r['field'] == f))
     soil = sum(1 for f in doc['fields'].values() if f['soil'])
-    assert page.count('<img ') == len(doc['runs']) + soil + maps
+    assert page.count('<img ') == len(ok) + soil + maps
     if which == 'season':
         assert re.search(r'soil\.cohesion_kpa \(95 % CI\)', page) and soil == 2
     else:
