@@ -67,7 +67,8 @@ def test_existing_outputs_are_refused_without_force(tmp_path, capsys):
     (["--online", "--fit", "soil.bogus"], "soil.bogus"),
     (["--online", "--fit", "model.kind"], "is a choice"),
     (["--online", "--out", "p.yaml"], "--out is not used with --online"),
-    (["--online", "--window", "5"], "identify.window_s = 5 is out of range"),
+    (["--online", "--window", "5"], "argument --window: '5' is not a finite number in [60, "
+                                    "604800] s"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, words, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -27,7 +27,7 @@ from ..signals import SIGNAL_TYPES, WheelGroups, make_decoder, type_matches
 from .segmentation import (FORCE, GROUND, TORQUE, WHEEL, SegmentationConfig,
                            StreamingSegmenter)
 
-__all__ = ["RunTopics", "RunInfo", "stream_run", "read_run"]
+__all__ = ["RunTopics", "RunInfo", "stream_run", "read_run", "no_usable_messages"]
 
 _LARGE_BAG_MESSAGES = 200_000
 _LARGE_BAG_BYTES = 50_000_000
@@ -226,17 +226,24 @@ def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = 0.79,
                        end_ns=None if first is None else raw.log_time_ns)
         for code, topic in ((WHEEL, wt), (GROUND, gt), (FORCE, ft)):
             if sink.count(code) == 0:
-                why = ""
-                if topic in skipped:
-                    r = max(skipped[topic].items(), key=lambda x: x[1])
-                    why = f": {sum(skipped[topic].values())} skipped, e.g. {r[0]}"
-                elif bag.truncated:
-                    why = " (bag truncated before any)"
-                err = EmptyBag(f"topic {topic} ({bag.topics[topic].msgtype}) has no usable "
-                               f"messages{why}")
-                err.warnings = tuple(warnings)
-                raise err
+                r = max(skipped[topic].items(), key=lambda x: x[1]) if topic in skipped \
+                    else ("", 0)
+                raise no_usable_messages(topic, bag.topics[topic].msgtype,
+                                         sum(skipped.get(topic, {}).values()), r[0],
+                                         bag.truncated, warnings)
         return info
+
+
+def no_usable_messages(topic: str, msgtype: str, skipped: int = 0, example: str = "",
+                       truncated: bool = False, warnings=()) -> EmptyBag:
+    """The error of an input topic none of whose messages gave a value (``skipped`` of them
+    could not be used, ``example`` one reason), as replay, calibrate and estimate report
+    it; its ``warnings`` are printed before it."""
+    why = f": {skipped} skipped, e.g. {example}" if skipped else \
+        (" (bag truncated before any)" if truncated else "")
+    err = EmptyBag(f"topic {topic} ({msgtype}) has no usable messages{why}")
+    err.warnings = tuple(warnings)
+    return err
 
 
 def stream_run(path, topics: Optional[RunTopics] = None,

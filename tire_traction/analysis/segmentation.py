@@ -65,7 +65,8 @@ from . import slip as _slip
 
 __all__ = ['SegmentationConfig', 'SegmentationError', 'PassResult', 'SegmentationResult',
            'Series', 'clean_series', 'detect_passes', 'trimmed_indices', 'window_slices',
-           'point_statistics', 'interpolate_at', 'slip_series', 'segment_run',
+           'point_statistics', 'interpolate_at', 'slip_series', 'check_rolling_radius',
+           'segment_run',
            'StreamingSegmenter', 'FORCE', 'GROUND', 'WHEEL', 'TORQUE']
 
 #: signal codes of :class:`StreamingSegmenter`
@@ -97,8 +98,7 @@ class SegmentationConfig:
             raise AnalysisError(f'trim_s must be >= 0 s, got {self.trim_s}')
         if not (0 <= self.trim_fraction < 0.5):
             raise AnalysisError(f'trim_fraction must be in [0, 0.5), got {self.trim_fraction}')
-        if not (self.rolling_radius_m > 0):
-            raise AnalysisError(f'rolling_radius_m must be > 0 m, got {self.rolling_radius_m}')
+        check_rolling_radius(self.rolling_radius_m)
         for name in ('max_gap_s', 'min_pass_s', 'align_tolerance_s', 'max_interp_gap_s'):
             if not (getattr(self, name) > 0):
                 raise AnalysisError(f'{name} must be > 0, got {getattr(self, name)}')
@@ -169,6 +169,18 @@ def interpolate_at(series: Series, t_query, tolerance_ns: int,
         ok &= (ts[jr] - ts[jle]) <= max_span_ns
     out[ok] = vals[ok]
     return out
+
+
+def check_rolling_radius(r, name: str = 'rolling_radius_m') -> float:
+    """``r`` [m] if it is a usable rolling radius (finite, > 0), else AnalysisError naming
+    ``name`` (replay, calibrate and estimate give this one reason)."""
+    try:
+        ok = math.isfinite(r) and r > 0
+    except TypeError:
+        ok = False
+    if not ok:
+        raise AnalysisError(f'{name} must be > 0 m (finite), got {r}', name)
+    return r
 
 
 def slip_series(omega, v_ground, rolling_radius_m) -> np.ndarray:

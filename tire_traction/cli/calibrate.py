@@ -2,11 +2,12 @@
 :mod:`tire_traction.analysis.calibration`; see docs/beyond.md).
 
 Exit 0 also for an ill-posed fit (the warnings say so); 2 for bad input (bag, segmentation,
-parameters, unknown model or parameter name, ``--out`` exists without ``--force``).
+parameters, unknown model or parameter name, an output that exists without ``--force``, is
+an input or cannot be written); 130 / 143 when stopped by SIGINT / SIGTERM (no output
+written: docs/faults.md, "Outputs, options and interrupts").
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
@@ -16,17 +17,23 @@ from ..analysis.runscore import calibrate_document, calibrate_run
 from ..bagio import BagError
 from ..errors import AnalysisError, ModelError, ParameterError
 from ..model import MODEL_KINDS
-from .common import (add_run_arguments, check_outputs, error, jsonable, load_model_params,
-                     run_topics, segmentation_config, strip_ros_args, vehicle_header,
-                     vehicle_setup, warn)
+from .common import (ArgumentParser, Number, Outputs, add_number, add_run_arguments, command,
+                     error, jsonable, load_model_params, run_topics, segmentation_config,
+                     strip_ros_args, vehicle_header, vehicle_setup, warn)
 
 __all__ = ["main"]
 
 PROG = "tire-traction calibrate"
 
 
+def _window_range() -> Number:
+    from ..config import IDENTIFY_PARAMETERS
+    lo, hi = IDENTIFY_PARAMETERS["identify.window_s"].range
+    return Number(float, lo, hi, unit="s")
+
+
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog=PROG,
         description="Fit model parameters (soil values) to a recorded run by weighted least "
                     "squares; print the fitted values with 95 %% confidence intervals, the "
@@ -58,13 +65,14 @@ def _parser():
     ap.add_argument("--plot", metavar="PNG", help="--online: draw each estimate with its "
                                                   "interval against time, the offline fit "
                                                   "as a line")
-    ap.add_argument("--window", type=float, metavar="S", default=None,
-                    help="--online: identify.window_s [s] (default: the params file's, "
-                         "else 1800)")
+    add_number(ap, "--window", type=_window_range(), metavar="S", default=None,
+               help="--online: identify.window_s [s] (default: the params file's, "
+                    "else 1800)")
     add_run_arguments(ap)
     return ap
 
 
+@command(PROG)
 def main(argv=None) -> int:
     argv = strip_ros_args(list(sys.argv[1:] if argv is None else argv))
     try:
@@ -76,9 +84,15 @@ def main(argv=None) -> int:
         return run(args, PROG, argv)
     if args.plot or args.window is not None:
         return error(PROG, "--plot and --window go with --online")
-    bad = check_outputs({"out": args.out, "json": args.json}, args.force)
-    if bad:
-        return error(PROG, bad)
+    outs = Outputs(args.force, {"BAG": args.bag, "--params": args.params})
+    outs.file("--out", args.out)
+    outs.file("--json", args.json)
+    outs.check()
+    with outs:
+        return _run(args, argv, outs)
+
+
+def _run(args, argv, outs) -> int:
     names = None
     if args.fit is not None:
         names = [s.strip() for s in args.fit.split(",") if s.strip()]
@@ -103,7 +117,7 @@ def main(argv=None) -> int:
         return error(PROG, f"{args.bag}: {exc}")
     for w in list(info.warnings) + list(seg.warnings):
         warn(PROG, w)
-
+    outs.reserve()
     try:
         res = calibrate_run(pts, params, args.model, names, cross_validate=not args.no_cv,
                             setup=setup)
@@ -128,18 +142,21 @@ def main(argv=None) -> int:
         if setup is not None:
             head.insert(1, "tractor level: the drawbar pull of the tractor (vehicle.* and "
                            "axle.* below, unchanged) against the drawbar force")
-        write_params_yaml(args.out, res, head)
-        if setup is not None:
-            from ..config.vehicle import vehicle_yaml_lines
-            with open(args.out, "a") as fh:
-                fh.write("\n".join(vehicle_yaml_lines(setup["vehicle"])) + "\n")
-        print(f"wrote {args.out}")
+        with outs.writing("--out") as path:
+            write_params_yaml(path, res, head)
+            if setup is not None:
+                from ..config.vehicle import vehicle_yaml_lines
+                with open(path, "a") as fh:
+                    fh.write("\n".join(vehicle_yaml_lines(setup["vehicle"])) + "\n")
     if args.json:
         doc = jsonable(calibrate_document(res, seg, info, args.params, setup, args.out))
-        with open(args.json, "w") as fh:
+        with outs.open("--json") as fh:
             json.dump(doc, fh, indent=2)
             fh.write("\n")
-        print(f"wrote {args.json}")
+    outs.commit()
+    for opt in ("--out", "--json"):
+        if opt in outs:
+            print(f"wrote {outs.final(opt)}")
     return 0
 
 

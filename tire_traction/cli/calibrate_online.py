@@ -21,7 +21,7 @@ from ..analysis.identification import run_online
 from ..bagio import BagError
 from ..config import identify_parameters_from_file, identify_settings
 from ..errors import AnalysisError, ModelError, ParameterError
-from .common import (check_outputs, error, json_document, load_model_params, run_topics,
+from .common import (Outputs, error, json_document, load_model_params, run_topics,
                      segmentation_config, vehicle_header, vehicle_setup, warn)
 
 __all__ = ["run", "inside_from"]
@@ -142,12 +142,18 @@ def _plot(path, ident, est, offline) -> None:
 def run(args, prog: str, argv=()) -> int:
     """The ``--online`` mode of :mod:`tire_traction.cli.calibrate` (parsed ``args``; the
     command line ``argv`` tells which run options were given, for the tractor level)."""
-    bad = check_outputs({"json": args.json, "plot": args.plot}, args.force)
-    if bad:
-        return error(prog, bad)
     if args.out:
         return error(prog, "--out is not used with --online (the offline calibrate writes "
                            "the params file)")
+    outs = Outputs(args.force, {"BAG": args.bag, "--params": args.params})
+    outs.file("--json", args.json)
+    outs.file("--plot", args.plot, plot=True)
+    outs.check()
+    with outs:
+        return _run(args, prog, argv, outs)
+
+
+def _run(args, prog, argv, outs) -> int:
     try:
         params = load_model_params(args.params)
         settings = _settings(args)
@@ -159,6 +165,7 @@ def run(args, prog: str, argv=()) -> int:
                      if setup is not None else None)
         cfg = segmentation_config(args)
         topics = run_topics(args)
+        outs.reserve()
         ident, info = run_online(args.bag, params, settings, config=cfg, topics=topics,
                                  model=args.model, record=True, predictor=predictor)
     except (CalibrationError, ParameterError, ModelError) as exc:
@@ -200,11 +207,14 @@ def run(args, prog: str, argv=()) -> int:
                "passes": ident.passes_seen, "rejected_passes": list(est.rejected),
                "bag": info.as_dict()}
         doc = json_document("calibrate_online", doc)
-        with open(args.json, "w") as fh:
+        with outs.open("--json") as fh:
             json.dump(doc, fh, indent=2)
             fh.write("\n")
-        print(f"wrote {args.json}")
     if args.plot:
-        _plot(args.plot, ident, est, offline)
-        print(f"wrote {args.plot}")
+        with outs.writing("--plot") as path:
+            _plot(path, ident, est, offline)
+    outs.commit()
+    for opt in ("--json", "--plot"):
+        if opt in outs:
+            print(f"wrote {outs.final(opt)}")
     return 0

@@ -17,7 +17,6 @@ node runs in tractor mode and the replay scores the tractor level; ``make run-tr
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import json
 import os
@@ -28,24 +27,33 @@ import sys
 import time
 from pathlib import Path
 
+from .common import ArgumentParser, Number, Outputs, add_number, command, error, load_model_params
+
+PROG = 'demo'
 INPUTS = ('/wheel_speed', '/ground_speed', '/drawbar_force')
+RATE = Number(float, 0.0, 100.0, lo_open=True)        #: --rate: playback speed factor
+TIMEOUT = Number(float, 0.0, 86400.0, lo_open=True, unit='s')
 #: --bag NAME -> (bundled bag, bundled params file or None)
 BUNDLED = {'plowing': ('plowing_u650', None), 'mfwd': ('mfwd_tractor', 'mfwd_tractor.yaml')}
 
 
 def _parse(argv):
-    p = argparse.ArgumentParser(prog='demo', description='Play bags/plowing_u650 into a live '
+    p = ArgumentParser(prog='demo', description='Play bags/plowing_u650 into a live '
                                 'estimator, then score its own MCAP log with the replay tool.')
     p.add_argument('--bag', default=None,
                    help='rosbag2 directory to play, or a bundled bag: '
                         + ', '.join(f'{k} (bags/{v[0]})' for k, v in BUNDLED.items())
                         + ' (default plowing; mfwd runs with config/mfwd_tractor.yaml)')
-    p.add_argument('--rate', default='10',
-                   help="playback rate (default 10; at 20 the node's arrival-order skew "
-                        "exceeds the replay's 10 s reorder horizon on this machine)")
-    p.add_argument('--out', default=None, help='output dir (default ./out/run-<timestamp>)')
+    add_number(p, '--rate', type=RATE, default=10.0,
+               help="playback rate (default 10; at 20 the node's arrival-order skew "
+                    "exceeds the replay's 10 s reorder horizon on this machine)")
+    p.add_argument('--out', default=None, help='output dir (default ./out/run-<timestamp>); '
+                   'must not exist, removed again when the demo is stopped or fails on '
+                   'an exception')
     p.add_argument('--params', default=None, help='params YAML for the estimator and replay')
-    p.add_argument('--timeout', type=float, default=300.0)
+    add_number(p, '--timeout', type=TIMEOUT, default=300.0, metavar='S',
+               help='wait at most this long for the log to hold every input [s] '
+                    '(default 300)')
     return p.parse_args(argv)
 
 
@@ -59,12 +67,13 @@ def _log_counts(log_root: Path):
                              for t in meta['topics_with_message_count']}
 
 
+@command(PROG)
 def main(argv=None) -> int:
-    a = _parse(sys.argv[1:] if argv is None else list(argv))
+    try:
+        a = _parse(sys.argv[1:] if argv is None else list(argv))
+    except SystemExit as exc:
+        return int(exc.code or 0)
     out = Path(a.out or f'out/run-{_dt.datetime.now().strftime("%Y%m%d-%H%M%S")}')
-    if out.exists():
-        print(f'demo: error: {out} exists (never overwritten)', file=sys.stderr)
-        return 2
     if a.bag is None:
         a.bag = 'plowing'
     if a.bag in BUNDLED and not Path(a.bag).exists():
@@ -75,12 +84,32 @@ def main(argv=None) -> int:
             if cfg and a.params is None:
                 a.params = str(config_path(cfg))
         except FileNotFoundError as exc:
-            print(f'demo: error: {exc}', file=sys.stderr)
-            return 2
-    out.mkdir(parents=True)
-    from tire_traction.bagio import BagReader
-    with BagReader(a.bag) as bag:
-        bag_counts = {t.name: t.count for t in bag.topics.values()}
+            return error(PROG, exc)
+    outs = Outputs(False, {'--bag': a.bag, '--params': a.params})
+    outs.directory('--out', out, fresh=True)
+    outs.check()
+    # every input first: the bag readable, the params file valid; then the run directory
+    from tire_traction.bagio import BagError, BagReader
+    from tire_traction.errors import ParameterError
+
+    try:
+        with BagReader(a.bag) as bag:
+            bag_counts = {t.name: t.count for t in bag.topics.values()}
+    except (BagError, OSError) as exc:
+        return error(PROG, f'--bag {a.bag}: {exc}')
+    try:
+        if a.params:
+            load_model_params(a.params)
+    except (ParameterError, OSError) as exc:
+        return error(PROG, f'--params: {exc}')
+    with outs:
+        outs.reserve()
+        rc = _run(a, out, bag_counts)
+        outs.commit()           # the run happened: its outputs are kept, also when rc is 1
+        return rc
+
+
+def _run(a, out, bag_counts) -> int:
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 232)))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -4,19 +4,21 @@ the live node would have logged (:mod:`tire_traction.estimator.offline`).
 
 The params file is the node's (``config/u650_sandy_loam.yaml``, or a calibrated one): model
 parameters and node parameters alike.  Exit 0 when the log was written; 2 for bad input
-(missing topic, wrong type, unreadable bag, bad parameters, ``--out`` exists without
-``--force``).
+(missing topic, wrong type, unreadable bag, an input topic none of whose messages is
+usable, bad parameters, an output that exists without ``--force``, is an input or cannot be
+written); 130 / 143 when stopped by SIGINT / SIGTERM.  The log (and ``--json``) is written
+under a temporary name beside it and moved into place at the end: a failed or stopped call
+leaves what was there (docs/faults.md, "Outputs, options and interrupts").
 """
 from __future__ import annotations
 
-import argparse
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
 
-from .common import check_outputs, error, json_document, strip_ros_args, warn
+from .common import (ArgumentParser, Outputs, command, error, json_document, load_node_params,
+                     strip_ros_args, warn)
 
 __all__ = ["main"]
 
@@ -24,7 +26,7 @@ PROG = "tire-traction estimate"
 
 
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog=PROG,
         description="Run the estimator core over a recorded run (in header-stamp order) and "
                     "write a rosbag2 MCAP directory with the inputs, every output the live "
@@ -46,56 +48,57 @@ def _parser():
     return ap
 
 
+@command(PROG)
 def main(argv=None) -> int:
     argv = strip_ros_args(list(sys.argv[1:] if argv is None else argv))
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
+    out = Path(args.out or f"{Path(args.bag).resolve().name}_estimate")
+    outs = Outputs(args.force, {"BAG": args.bag, "--params": args.params})
+    outs.directory("--out", out)
+    outs.file("--json", args.json)
+    outs.check()                   # nothing touched before every input is checked
+    with outs:
+        return _run(args, out, outs)
+
+
+def _run(args, out, outs) -> int:
+    from ..analysis.segmentation import check_rolling_radius
     from ..bagio import BagError
-    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
-                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
-    from ..errors import ConfigurationError, ParameterError
+    from ..errors import AnalysisError, ConfigurationError, ParameterError
     from ..estimator.offline import estimate_bag
 
-    out = Path(args.out or f"{Path(args.bag).resolve().name}_estimate")
-    bad = check_outputs({"json": args.json}, args.force)
-    if bad:
-        return error(PROG, bad)
-    if args.json and Path(args.json).resolve() == out.resolve():
-        return error(PROG, "--json and --out must be different paths")
-    if out.exists():
-        if not args.force:
-            return error(PROG, f"--out {out} exists (use --force to replace it)")
-        shutil.rmtree(out) if out.is_dir() else out.unlink()
     try:
-        params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
-        if args.params:
-            from ..config.params_file import NODE_FILE_NAMES
-            found = load_params_file(args.params, NODE_NAME, known=NODE_FILE_NAMES)
-            params.update({k: v for k, v in found.items()
-                           if k in PARAMETERS or k in NODE_PARAMETERS
-                           or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
-        params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
-    except (ParameterError, OSError) as exc:
+        params = load_node_params(args.params)
+        check_rolling_radius(params["rolling_radius_m"])      # replay's check and reason
+    except (ParameterError, AnalysisError, OSError) as exc:
         return error(PROG, f"parameters: {exc}")
+    outs.reserve()
     t0 = time.perf_counter()
     try:
-        res = estimate_bag(args.bag, params, out, namespace=args.namespace,
+        res = estimate_bag(args.bag, params, outs.path("--out"), namespace=args.namespace,
                            progress=sys.stderr.isatty())
     except BagError as exc:   # the reader's warnings explain it: printed first
-        return error(PROG, exc, getattr(exc, "warnings", ()))
+        msg = str(exc).replace(outs.path("--out"), f"--out {out}")   # not the temporary name
+        return error(PROG, msg, getattr(exc, "warnings", ()))
     except ConfigurationError as exc:
         return error(PROG, f"parameters: {exc}")
     except OSError as exc:
         return error(PROG, f"{args.bag}: {exc}")
+    unusable = res.unusable_input()   # e.g. a tractor run without the tractor's params
+    if unusable is not None:
+        return error(PROG, f"{args.bag}: {unusable}", unusable.warnings)
+    if res.log_error:
+        return error(PROG, f"--out {out}: cannot write the log: {res.log_error}")
     dt = time.perf_counter() - t0
     for w in res.warnings:
         warn(PROG, w)
     if not args.quiet:
         n_in = sum(res.inputs.values())
         print(f"{PROG}: {args.bag}: {n_in} input messages in {dt:.2f} s "
-              f"({n_in / max(dt, 1e-9):,.0f} msg/s) -> {res.path}")
+              f"({n_in / max(dt, 1e-9):,.0f} msg/s) -> {out}")
         for t, n in res.inputs.items():
             print(f"  in  {t}: {n}")
         for t, n in res.outputs.items():
@@ -106,14 +109,14 @@ def main(argv=None) -> int:
         if soil is not None and soil.current is not None:
             print(f"  soil identification: {soil.current.diagnostic()[1]}")
     if args.json:
-        doc = _document(res, args)
-        with open(args.json, "w") as fh:
-            json.dump(doc, fh, indent=2)
+        with outs.open("--json") as fh:
+            json.dump(_document(res, args, out), fh, indent=2)
             fh.write("\n")
+    outs.commit()
     return 0
 
 
-def _document(res, args) -> dict:
+def _document(res, args, out) -> dict:
     """The ``estimate --json`` document (schema ``estimate``, docs/json.md)."""
     core = res.core
     soil = core.soil if core is not None else None
@@ -127,7 +130,7 @@ def _document(res, args) -> dict:
                  "optimal_slip": ({"slip": o.slip, "efficiency": o.efficiency}
                                   if o is not None and o.found else None)}
     return json_document("estimate", {
-        "bag": str(args.bag), "out": str(res.path), "namespace": args.namespace,
+        "bag": str(args.bag), "out": str(out), "namespace": args.namespace,
         "params": args.params, "inputs": dict(res.inputs), "outputs": dict(res.outputs),
         "model_error": (core.model_error or "no model") if core is not None
         and core.model is None else None,

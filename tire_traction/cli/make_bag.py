@@ -14,12 +14,14 @@ is measured and what is synthesised).
   GNSS position and velocity (:mod:`tire_traction.synth.field`; ``config/field_zones.yaml``).
 """
 
-import argparse
-import shutil
 import sys
 from pathlib import Path
 
+from .common import ArgumentParser, Number, Outputs, add_number, command, error
+
 __all__ = ['main', 'KINDS']
+
+PROG = 'tire-traction make-bag'
 
 #: --kind -> (default seed, what it builds)
 KINDS = {'plowing': (650, "the paper's table 2 plowing test (bags/plowing_u650)"),
@@ -29,63 +31,69 @@ KINDS = {'plowing': (650, "the paper's table 2 plowing test (bags/plowing_u650)"
          'field': (2323, 'a synthetic field with two soil zones and GNSS (bags/field_zones)')}
 
 
+#: --seed: numpy's default_rng takes any non-negative integer; kept to 32 bits
+SEED = Number(int, 0, 2**32 - 1)
+#: --rate: the plowing bag's drawbar force rate [Hz] (>= the 20 Hz ground speed; the bag
+#: of ~680 s holds 680 k force messages at the upper bound)
+RATE = Number(float, 20.0, 1000.0, unit='Hz')
+#: --days: days of the synthetic season (4 bags a day)
+DAYS = Number(int, 1, 365)
+
+
+@command(PROG)
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
-        prog='tire-traction make-bag',
+    ap = ArgumentParser(
+        prog=PROG,
         description='Build a bundled bag: the plowing bag reconstructing the paper\'s table 2 '
                     'field test (default), or the synthetic MFWD tractor run (--kind mfwd).')
     ap.add_argument('out', help='output rosbag2 directory (e.g. bags/plowing_u650, '
                     'bags/mfwd_tractor)')
     ap.add_argument('--kind', choices=list(KINDS), default='plowing',
                     help='which bag: ' + '; '.join(f'{k} = {v[1]}' for k, v in KINDS.items()))
-    ap.add_argument('--seed', type=int, default=None,
-                    help='random seed (default 650 for plowing, 4497 for mfwd, 2323 for '
-                    'field)')
-    ap.add_argument('--rate', type=float, default=None,
-                    help='plowing only: drawbar force rate [Hz] (default 50; wheel 50 Hz, '
+    add_number(ap, '--seed', type=SEED, default=None,
+               help='random seed (default 650 for plowing, 4497 for mfwd, 2323 for field)')
+    add_number(ap, '--rate', type=RATE, default=None,
+               help='plowing only: drawbar force rate [Hz] (default 50; wheel 50 Hz, '
                     'ground speed 20 Hz)')
-    ap.add_argument('--days', type=int, default=2,
-                    help='season only: days of runs (default 2: 8 bags)')
+    add_number(ap, '--days', type=DAYS, default=None,
+               help='season only: days of runs (default 2: 8 bags)')
     ap.add_argument('--force', action='store_true', help='replace OUT if it exists')
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
     out = Path(args.out)
-    if out.exists():
-        if not args.force:
-            print(f'make-bag: {out} exists (use --force to replace it)', file=sys.stderr)
-            return 2
-        shutil.rmtree(out) if out.is_dir() else out.unlink()
-    seed = KINDS[args.kind][0] if args.seed is None else args.seed
-    if args.kind == 'season':
-        if args.rate is not None or args.days < 1:
-            print('make-bag: --kind season takes --days >= 1 and no --rate', file=sys.stderr)
-            return 2
-        from ..synth.season import write_season
-        bags = write_season(out, days=args.days, seed=seed)
-        size = sum(f.stat().st_size for f in out.rglob('*') if f.is_file())
-        print(f'make-bag: wrote {out} ({len(bags)} bags, {size / 1e6:.2f} MB)')
-        return 0
     if args.kind != 'plowing' and args.rate is not None:
-        print('make-bag: --rate is for --kind plowing only', file=sys.stderr)
-        return 2
-    if args.kind == 'field':
-        from ..synth.field import build_run, write_bag
-        write_bag(build_run(seed), out)
-        size = sum(p.stat().st_size for p in out.iterdir())
-        print(f'make-bag: wrote {out} ({size / 1e6:.2f} MB)')
-        return 0
-    if args.kind == 'mfwd':
-        from ..synth.mfwd import build_run, write_bag
-        run = build_run(seed)
-    else:
-        from ..synth.plowing import build_run, write_bag
-        if args.rate is not None and args.rate < 20:
-            print('make-bag: --rate must be >= 20 Hz', file=sys.stderr)
-            return 2
-        run = build_run(seed, args.rate)
-    write_bag(run, out)
-    n = sum(run[s]['t'].size for s in ('wheel', 'ground', 'force'))
-    size = sum(p.stat().st_size for p in out.iterdir())
-    print(f'make-bag: wrote {out} ({n} messages, {size / 1e6:.2f} MB)')
+        return error(PROG, '--rate is for --kind plowing only')
+    if args.kind != 'season' and args.days is not None:
+        return error(PROG, '--days is for --kind season only')
+    outs = Outputs(args.force)
+    outs.directory('OUT', out)
+    outs.check()
+    with outs:
+        seed = KINDS[args.kind][0] if args.seed is None else args.seed
+        outs.reserve()
+        tmp = Path(outs.path('OUT'))
+        what = ''
+        with outs.writing('OUT'):
+            if args.kind == 'season':
+                from ..synth.season import write_season
+                what = f'{len(write_season(tmp, days=args.days or 2, seed=seed))} bags, '
+            elif args.kind == 'field':
+                from ..synth.field import build_run, write_bag
+                write_bag(build_run(seed), tmp)
+            else:
+                if args.kind == 'mfwd':
+                    from ..synth.mfwd import build_run, write_bag
+                    run = build_run(seed)
+                else:
+                    from ..synth.plowing import build_run, write_bag
+                    run = build_run(seed, args.rate)
+                write_bag(run, tmp)
+                what = f"{sum(run[s]['t'].size for s in ('wheel', 'ground', 'force'))} messages, "
+        size = sum(f.stat().st_size for f in tmp.rglob('*') if f.is_file())
+        outs.commit()
+    print(f'{PROG}: wrote {out} ({what}{size / 1e6:.2f} MB)')
     return 0
 
 

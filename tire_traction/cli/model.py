@@ -11,12 +11,10 @@ the tractor does not use it (its wheel loads come from the axle loads).
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -27,9 +25,13 @@ from ..errors import ModelError, ParameterError
 from ..model import MODEL_KINDS, SEMI_EMPIRICAL_KINDS, TractionModel
 from ..model.contact import pressure_distribution
 from ..model.paper import TABLE4
-from .common import json_document
+from .common import ArgumentParser, Number, Outputs, add_number, command, json_document
 
-__all__ = ["main", "model_summary"]
+__all__ = ["main", "model_summary", "MAX_SWEEP_POINTS"]
+
+#: the slip sweep has at most this many points (--slip-max / --slip-step + 1)
+MAX_SWEEP_POINTS = 100_001
+_SLIP = Number(float, 0.0, 1.0, lo_open=True, unit="(0-1 ratio)")
 
 _ROWS = [
     ("contact_length_m", "Length of the contact patch, l_c [m]", "{:.4f}"),
@@ -87,8 +89,8 @@ def _curve_rows(curve) -> list:
     ]
 
 
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+def _parser() -> ArgumentParser:
+    ap = ArgumentParser(
         prog="tire-traction model",
         description="Solve the contact patch and print table 4 and the slip sweep "
                     "(defaults: the paper's U-650 14.00-38 on sandy loam).")
@@ -102,10 +104,11 @@ def _parser() -> argparse.ArgumentParser:
                            "empirical baselines (docs/beyond.md): sweep only, no table 4")
     ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                     help="override one parameter, e.g. --set soil.k=60 (repeatable)")
-    ap.add_argument("--slip-step", type=float, default=0.01, metavar="S",
-                    help="slip step of the sweep, 0-1 ratio (default 0.01)")
-    ap.add_argument("--slip-max", type=float, default=0.5, metavar="S",
-                    help="last slip of the sweep, 0-1 ratio (default 0.5)")
+    add_number(ap, "--slip-step", type=_SLIP, default=0.01, metavar="S",
+               help=f"slip step of the sweep (default 0.01; at most {MAX_SWEEP_POINTS} "
+                    "points: --slip-max / --slip-step + 1)")
+    add_number(ap, "--slip-max", type=_SLIP, default=0.5, metavar="S",
+               help="last slip of the sweep (default 0.5)")
     ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
     ap.add_argument("--plot", metavar="PNG",
                     help="draw the curves to a PNG: the tractor-performance chart with "
@@ -132,18 +135,29 @@ def _parse_set(items) -> dict:
     return out
 
 
-def _check_outputs(paths, force: bool) -> None:
-    for path in paths:
-        if path and Path(path).exists() and not force:
-            raise FileExistsError(f"{path} exists (use --force to overwrite)")
-
-
+@command("tire-traction model")
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
     try:
-        if not (0 < args.slip_step <= 1) or not (0 < args.slip_max <= 1):
-            raise ParameterError("--slip-step and --slip-max must be in (0, 1] (0-1 ratio)")
-        _check_outputs([args.json, args.csv, args.pressure_csv, args.plot], args.force)
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    outs = Outputs(args.force, {"--params": args.params})
+    for opt in ("json", "csv", "pressure_csv"):
+        outs.file("--" + opt.replace("_", "-"), getattr(args, opt))
+    outs.file("--plot", args.plot, plot=True)
+    n_points = math.floor(args.slip_max / args.slip_step + 1e-9) + 1
+    if n_points > MAX_SWEEP_POINTS:
+        print(f"tire-traction model: error: --slip-max {args.slip_max:g} / --slip-step "
+              f"{args.slip_step:g} gives {n_points} sweep points, more than "
+              f"{MAX_SWEEP_POINTS}: use a larger --slip-step", file=sys.stderr)
+        return 2
+    outs.check()
+    with outs:
+        return _run(args, outs)
+
+
+def _run(args, outs) -> int:
+    try:
         params = defaults()
         vehicle = {}
         if args.params:   # a node params file (config/u650_sandy_loam.yaml) works too
@@ -169,9 +183,10 @@ def main(argv=None) -> int:
         tractor = build_tractor(params, vehicle) if is_tractor(vehicle) else None
         slip = np.round(np.arange(0.0, args.slip_max + 1e-9, args.slip_step), 10)
         vcurve = tractor.curve(slip) if tractor is not None else None
-    except (ParameterError, ModelError, FileExistsError) as exc:
+    except (ParameterError, ModelError) as exc:
         print(f"tire-traction model: error: {exc}", file=sys.stderr)
         return 2
+    outs.reserve()
     summaries = {k: model_summary(m, slip) for k, m in models.items()}
     _print_report(models, summaries, params, quiet=args.quiet)
     if tractor is not None:
@@ -181,11 +196,12 @@ def main(argv=None) -> int:
         if tractor is not None:
             doc["vehicle"] = _vehicle_summary(tractor, vehicle)
             doc["vehicle_curve"] = vcurve.rows()
-        Path(args.json).write_text(json.dumps(json_document("model", doc), indent=2))
+        outs.write_text("--json", json.dumps(json_document("model", doc), indent=2))
     if args.plot:
-        _plot(args.plot, models, slip, tractor, vcurve)
+        with outs.writing("--plot") as path:
+            _plot(path, models, slip, tractor, vcurve)
     if args.csv:
-        with open(args.csv, "w", newline="") as fh:
+        with outs.open("--csv", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["model", "slip", "gross_traction_n", "rolling_resistance_n",
                         "net_traction_n", "efficiency"])
@@ -195,7 +211,7 @@ def main(argv=None) -> int:
                                 f"{row['rolling_resistance_n']:.3f}",
                                 f"{row['net_traction_n']:.3f}", f"{row['efficiency']:.5f}"])
     if args.pressure_csv:
-        with open(args.pressure_csv, "w", newline="") as fh:
+        with outs.open("--pressure-csv", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["model", "x_m", "y_m", "sinkage_m", "lug_pressure_kpa",
                         "band_pressure_kpa"])
@@ -208,6 +224,7 @@ def main(argv=None) -> int:
                         w.writerow([k, f"{x:.4f}", f"{y:.4f}", f"{d['sinkage'][i]:.5f}",
                                     f"{d['lug_pressure'][i, j] / 1e3:.3f}",
                                     f"{d['band_pressure'][i, j] / 1e3:.3f}"])
+    outs.commit()
     return 0
 
 

@@ -22,7 +22,6 @@ the run fails, the warnings that explain it are printed before the error.
 See docs/replay.md.
 """
 
-import argparse
 import csv
 import json
 import math
@@ -32,9 +31,9 @@ import numpy as np
 
 from tire_traction.analysis.runscore import parse_models
 
-from .common import (add_run_arguments, check_outputs, error, jsonable, load_model_params,
-                     run_topics, segmentation_config, strip_ros_args, vehicle_header,
-                     vehicle_setup, warn)
+from .common import (ArgumentParser, Outputs, add_run_arguments, command, error, jsonable,
+                     load_model_params, run_topics, segmentation_config, strip_ros_args,
+                     vehicle_header, vehicle_setup, warn)
 
 __all__ = ['main', 'format_report']
 
@@ -42,7 +41,7 @@ PROG = 'tire-traction replay'
 
 
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog=PROG,
         description='Score the traction model on a recorded field run (rosbag2 dir or .mcap): '
                     'per-pass points as in the paper\'s table 2 and the Schunn-Wallach '
@@ -132,27 +131,27 @@ def format_report(result, seg, info, cfg, header=None):
     return '\n'.join(lines)
 
 
-def _write_csv(path, result):
+def _write_csv(f, result):
+    """The per-pass points as CSV into the open file ``f``."""
     kinds = result.models
     eff = {e.pass_number: e for e in (result.efficiency_points or [])}
-    with open(path, 'w', newline='') as f:
-        w = csv.writer(f)
-        head = ['pass', 'slip', 'measured_net_traction_n', 'standard_error_n',
-                'ci95_halfwidth_n', 'n'] + [f'predicted_net_traction_n_{k}' for k in kinds]
+    w = csv.writer(f)
+    head = ['pass', 'slip', 'measured_net_traction_n', 'standard_error_n',
+            'ci95_halfwidth_n', 'n'] + [f'predicted_net_traction_n_{k}' for k in kinds]
+    if result.efficiency_points is not None:
+        head += ['measured_efficiency', 'efficiency_standard_error'] \
+            + [f'predicted_efficiency_{k}' for k in kinds]
+    w.writerow(head)
+    for p in result.points:
+        row = [p.pass_number, repr(p.slip), repr(p.measured_net_traction_n),
+               repr(p.standard_error_n), repr(p.ci95_halfwidth_n), p.n] \
+            + [repr(p.predicted_net_traction_n[k]) for k in kinds]
         if result.efficiency_points is not None:
-            head += ['measured_efficiency', 'efficiency_standard_error'] \
-                + [f'predicted_efficiency_{k}' for k in kinds]
-        w.writerow(head)
-        for p in result.points:
-            row = [p.pass_number, repr(p.slip), repr(p.measured_net_traction_n),
-                   repr(p.standard_error_n), repr(p.ci95_halfwidth_n), p.n] \
-                + [repr(p.predicted_net_traction_n[k]) for k in kinds]
-            if result.efficiency_points is not None:
-                e = eff.get(p.pass_number)
-                row += ([repr(e.measured_efficiency), repr(e.standard_error)]
-                        + [repr(e.predicted_efficiency[k]) for k in kinds]) if e \
-                    else [''] * (2 + len(kinds))
-            w.writerow(row)
+            e = eff.get(p.pass_number)
+            row += ([repr(e.measured_efficiency), repr(e.standard_error)]
+                    + [repr(e.predicted_efficiency[k]) for k in kinds]) if e \
+                else [''] * (2 + len(kinds))
+        w.writerow(row)
 
 
 def _plot(path, result, models, tractor=False):
@@ -198,6 +197,7 @@ def _plot(path, result, models, tractor=False):
 
 
 # ----------------------------------------------------------------------------- main
+@command(PROG)
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     argv = strip_ros_args(argv)
@@ -206,14 +206,20 @@ def main(argv=None) -> int:
     except SystemExit as exc:
         return int(exc.code or 0)
 
+    outs = Outputs(args.force, {'BAG': args.bag, '--params': args.params})
+    outs.file('--json', args.json)
+    outs.file('--csv', args.csv)
+    outs.file('--plot', args.plot, plot=True)
+    outs.check()
+    with outs:
+        return _run(args, argv, outs)
+
+
+def _run(args, argv, outs) -> int:
     from tire_traction.analysis.runscore import (replay_document, replay_run, run_models,
                                                  run_topics_for)
     from tire_traction.bagio import BagError
     from tire_traction.errors import AnalysisError, ModelError, ParameterError
-
-    bad = check_outputs({'json': args.json, 'csv': args.csv, 'plot': args.plot}, args.force)
-    if bad:
-        return error(PROG, bad)
 
     # model first: a bad parameter file should fail before a long read
     try:
@@ -231,6 +237,7 @@ def main(argv=None) -> int:
     except AnalysisError as exc:
         return error(PROG, exc)
 
+    outs.reserve()                 # every input checked: an unwritable place fails now
     try:
         run = replay_run(args.bag, topics, cfg, models, setup)
     except BagError as exc:
@@ -249,13 +256,16 @@ def main(argv=None) -> int:
 
     if args.json:
         doc = jsonable(replay_document(run, cfg, topics, models, args.params, setup, header))
-        with open(args.json, 'w') as f:
+        with outs.open('--json') as f:
             json.dump(doc, f, indent=2)
             f.write('\n')
     if args.csv:
-        _write_csv(args.csv, result)
+        with outs.open('--csv', newline='') as f:
+            _write_csv(f, result)
     if args.plot:
-        _plot(args.plot, result, models, tractor=setup is not None)
+        with outs.writing('--plot') as path:
+            _plot(path, result, models, tractor=setup is not None)
+    outs.commit()
     return 0
 
 

@@ -29,6 +29,8 @@ from .outputs import make_emitters, make_packers, outputs_for
 __all__ = ["EstimateResult", "estimate_bag", "output_topic", "Collected", "collect_bag"]
 
 _STAMP = struct.Struct("<iI")
+#: /diagnostics periods written at most for a gap in the log time (then it skips ahead)
+_DIAG_CATCH_UP = 10
 
 
 def output_topic(spec_topic: str, namespace: str = "", node_name: str = NODE_NAME) -> str:
@@ -47,6 +49,25 @@ class EstimateResult:
     outputs: Dict[str, int]                 #: output topic -> messages written
     warnings: List[str] = field(default_factory=list)
     core: Optional[EstimatorCore] = None
+    topics: Dict[str, str] = field(default_factory=dict)   #: input key -> topic read
+    types: Dict[str, str] = field(default_factory=dict)    #: input key -> message type
+    log_error: Optional[str] = None         #: why the log could not be written completely
+
+    def unusable_input(self) -> Optional[BagError]:
+        """The error of the first of the three inputs none of whose messages the core could
+        use (undecodable, e.g. joints that disagree, or non-finite), as replay reports it
+        (:func:`~tire_traction.analysis.runs.no_usable_messages`); None: each was used."""
+        from ..analysis.runs import no_usable_messages
+        if self.core is None:
+            return None
+        for key in INPUTS:
+            inp = self.core.input_stats(key)
+            bad = inp.decode_errors + inp.dropped_nonfinite
+            if inp.count - bad <= 0:
+                why = inp.last_problem if inp.decode_errors else "a non-finite value"
+                return no_usable_messages(self.topics.get(key, key), self.types.get(key, "?"),
+                                          bad, why, warnings=self.warnings)
+        return None
 
 
 def _stamp_of(buf, log_ns: int) -> int:
@@ -206,6 +227,11 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
             clock_s[0] = log_ns * 1e-9
             if next_diag is None:
                 next_diag = log_ns + period
+            elif log_ns - next_diag > _DIAG_CATCH_UP * period:
+                # a jump of the log time (e.g. a recorder clock set forward): the node's
+                # steady-clock timer would not have fired for the gap; one report per
+                # period for years of it would never end
+                next_diag += (log_ns - next_diag) // period * period
             while log_ns >= next_diag:
                 clock_s[0] = next_diag * 1e-9
                 core.poll(clock_s[0], next_diag)        # the node's diagnostics timer
@@ -234,7 +260,8 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
         warnings += _late_warning(late, reorder_horizon_s)
         if writer.error:
             warnings.append(f"log: {writer.error}")
-    return EstimateResult(str(out_dir), fed, counts, warnings, core)
+    return EstimateResult(str(out_dir), fed, counts, warnings, core, dict(topics),
+                          dict(types), writer.error)
 
 
 @dataclass
