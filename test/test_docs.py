@@ -489,11 +489,14 @@ def _placeholders(parser, args):
         if a.choices:
             out[i] = str(list(a.choices)[0])
         elif callable(a.type):
-            try:
-                a.type('1')
-                out[i] = '1'
-            except (ValueError, TypeError, argparse.ArgumentTypeError):
-                pass
+            lo = getattr(a.type, 'lo', None)        # cli.common.Number: its lower bound
+            for v in ('1', f'{lo:g}' if lo is not None else '1'):
+                try:
+                    a.type(v)
+                    out[i] = v
+                    break
+                except (ValueError, TypeError, argparse.ArgumentTypeError):
+                    pass
     return out
 
 

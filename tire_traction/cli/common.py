@@ -24,7 +24,7 @@ __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_co
            "run_topics", "json_document", "load_node_params", "jsonable", "error", "warn",
            "load_model_params", "given", "vehicle_setup", "vehicle_header", "ArgumentParser",
            "Number", "add_number", "Outputs", "OutputError", "Interrupted", "command",
-           "plot_formats", "EXIT_SIGINT", "EXIT_SIGTERM"]
+           "check_interrupted", "plot_formats", "EXIT_SIGINT", "EXIT_SIGTERM"]
 
 
 def strip_ros_args(argv):
@@ -465,6 +465,7 @@ class Outputs:
     # -- 4. committing / discarding
     def commit(self) -> None:
         """Move every output into place (SIGINT / SIGTERM held back meanwhile)."""
+        check_interrupted()
         with _signals_blocked():       # devices first: their write may fail (ENOSPC)
             for o in sorted(self._outs, key=lambda o: not o.special):
                 try:
@@ -556,34 +557,78 @@ def _signals_blocked():
 #: exit status of a command stopped by a signal: 128 + the signal number (the shell's)
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
 _depth = [0]
+#: the signals received during the outermost command (a handler's exception can be lost:
+#: one raised while CPython compiles a module's source is swallowed by the compiler)
+_received: list = []
 
 
-def _raise_interrupted(signum, _frame):
+def _compiling(frame) -> bool:
+    """Whether ``frame`` is an import's (CPython compiling a module's source)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+_state = {"raised": False, "timer": None}
+
+
+def _raise_interrupted(signum, frame):
+    _received.append(signum)
+    if _state["raised"]:          # the first one is unwinding: let the clean-up finish
+        return
+    if _compiling(frame):         # the exception would be lost: the signal again in 50 ms
+        t = threading.Timer(0.05, os.kill, (os.getpid(), signum))
+        t.daemon = True
+        _state["timer"] = t
+        t.start()
+        return
+    _state["raised"] = True
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Interrupted(signum)
 
 
+def check_interrupted() -> None:
+    """Raise :class:`Interrupted` if a signal came during this command (also when its
+    handler's exception was lost); :meth:`Outputs.commit` calls it before moving anything."""
+    if _received:
+        raise Interrupted(_received[0])
+
+
 def command(prog: str):
-    """Decorator of a command's ``main(argv) -> int``: SIGTERM raises :class:`Interrupted`
-    (as SIGINT raises KeyboardInterrupt), so every ``with Outputs()`` removes its temporary
-    names on the way out; the outermost command then prints one line and exits 130
-    (SIGINT) or 143 (SIGTERM); an :class:`OutputError` is the one-line error, exit 2.  A
-    command run by another (the demo running replay) leaves the signal to its caller."""
+    """Decorator of a command's ``main(argv) -> int``: SIGINT and SIGTERM raise
+    (KeyboardInterrupt, :class:`Interrupted`), so every ``with Outputs()`` removes its
+    temporary names on the way out; the outermost command then prints one line and exits
+    130 (SIGINT) or 143 (SIGTERM), also when the exception was lost on the way (the signal
+    is remembered and nothing is committed after it); an :class:`OutputError` is the
+    one-line error, exit 2.  A command run by another (the demo running replay) leaves the
+    signals to its caller.  A SIGINT the caller ignores (``nohup``, ``&`` in a script)
+    stays ignored."""
     def deco(main):
         @functools.wraps(main)
         def wrapper(argv=None):
             outer = _depth[0] == 0
-            old = None
+            old = {}
             if outer and threading.current_thread() is threading.main_thread():
-                old = signal.signal(signal.SIGTERM, _raise_interrupted)
+                _received.clear()
+                _state["raised"] = False
+                old[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_interrupted)
+                if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+                    old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupted)
             _depth[0] += 1
             try:
-                return main(argv)
+                rc = main(argv)
+                if outer:
+                    check_interrupted()
+                return rc
             except OutputError as exc:
                 return error(prog, exc)
             except (KeyboardInterrupt, Interrupted) as exc:
                 if not outer:
                     raise
-                signum = getattr(exc, "signum", signal.SIGINT)
+                signum = _received[0] if _received else getattr(exc, "signum", signal.SIGINT)
                 # a KeyboardInterrupt that went through a string exec() (dataclasses build
                 # their methods so, e.g. while a module imports) leaves CPython's "unhandled
                 # KeyboardInterrupt" flag set, and ``python -m`` then dies by SIGINT (-2)
@@ -594,7 +639,10 @@ def command(prog: str):
                 return 128 + signum
             finally:
                 _depth[0] -= 1
-                if old is not None:
-                    signal.signal(signal.SIGTERM, old)
+                if outer and _state["timer"] is not None:
+                    _state["timer"].cancel()
+                    _state["timer"] = None
+                for sig, handler in old.items():
+                    signal.signal(sig, handler)
         return wrapper
     return deco
