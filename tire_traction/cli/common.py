@@ -385,43 +385,48 @@ class Outputs:
     # -- 2. reserving
     def reserve(self) -> None:
         """Create the temporary names (OutputError if the place is not writable)."""
-        import secrets
-        import tempfile
         for o in self._outs:
             if o.tmp is not None:
                 continue
-            d, name = os.path.split(os.path.abspath(o.path))
-            try:
-                stem, ext = os.path.splitext(name)
-                if o.plot:        # matplotlib appends ".png" to a name without extension
-                    ext = "." + _plot_ext(name)
-                if o.special:
-                    fd, o.tmp = tempfile.mkstemp(prefix="tire_traction-", suffix=ext)
-                    os.close(fd)
+            with _critical():          # a name created is a name recorded (and removed)
+                self._reserve_one(o)
+
+    @staticmethod
+    def _reserve_one(o: _Out) -> None:
+        import secrets
+        import tempfile
+        d, name = os.path.split(os.path.abspath(o.path))
+        try:
+            stem, ext = os.path.splitext(name)
+            if o.plot:        # matplotlib appends ".png" to a name without extension
+                ext = "." + _plot_ext(name)
+            if o.special:
+                fd, o.tmp = tempfile.mkstemp(prefix="tire_traction-", suffix=ext)
+                os.close(fd)
+                return
+            if o.kind == "fresh":
+                up = d
+                while not os.path.exists(up):
+                    o.parents.append(up)
+                    up = os.path.dirname(up)
+                os.makedirs(o.path)
+                o.created, o.tmp = True, o.path
+                return
+            if o.kind == "dir":
+                o.container = tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=d)
+                o.tmp = os.path.join(o.container, name)
+                return
+            for _ in range(100):
+                tmp = os.path.join(d, f".{stem}.tmp-{secrets.token_hex(4)}{ext}")
+                try:
+                    os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+                except FileExistsError:
                     continue
-                if o.kind == "fresh":
-                    up = d
-                    while not os.path.exists(up):
-                        o.parents.append(up)
-                        up = os.path.dirname(up)
-                    os.makedirs(o.path)
-                    o.created, o.tmp = True, o.path
-                    continue
-                if o.kind == "dir":
-                    o.container = tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=d)
-                    o.tmp = os.path.join(o.container, name)
-                    continue
-                for _ in range(100):
-                    tmp = os.path.join(d, f".{stem}.tmp-{secrets.token_hex(4)}{ext}")
-                    try:
-                        os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
-                    except FileExistsError:
-                        continue
-                    o.tmp = tmp
-                    break
-            except OSError as exc:
-                raise OutputError(f"{o.option} {o.path}: cannot write in {d}: "
-                                  f"{exc.strerror or exc}") from None
+                o.tmp = tmp
+                break
+        except OSError as exc:
+            raise OutputError(f"{o.option} {o.path}: cannot write in {d}: "
+                              f"{exc.strerror or exc}") from None
 
     def prepare(self) -> "Outputs":
         """:meth:`check` then :meth:`reserve`."""
@@ -466,7 +471,7 @@ class Outputs:
     def commit(self) -> None:
         """Move every output into place (SIGINT / SIGTERM held back meanwhile)."""
         check_interrupted()
-        with _signals_blocked():       # devices first: their write may fail (ENOSPC)
+        with _critical():              # devices first: their write may fail (ENOSPC)
             for o in sorted(self._outs, key=lambda o: not o.special):
                 try:
                     self._commit_one(o)
@@ -504,6 +509,10 @@ class Outputs:
 
     def discard(self) -> None:
         """Remove every temporary name (and a fresh directory this call created)."""
+        with _critical():
+            self._discard()
+
+    def _discard(self) -> None:
         for o in self._outs:
             if o.kind == "fresh":
                 if o.created and not self._done:
@@ -541,18 +550,6 @@ def _is_bag_dir(path, depth: int = 3) -> bool:
                for e in entries)
 
 
-@contextlib.contextmanager
-def _signals_blocked():
-    sigs = {signal.SIGINT, signal.SIGTERM}
-    can = hasattr(signal, "pthread_sigmask")
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs) if can else None
-    try:
-        yield
-    finally:
-        if can:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
 # ----------------------------------------------------------------------------- interrupts
 #: exit status of a command stopped by a signal: 128 + the signal number (the shell's)
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
@@ -571,12 +568,34 @@ def _compiling(frame) -> bool:
     return False
 
 
-_state = {"raised": False, "timer": None}
+_state = {"raised": False, "timer": None, "defer": False}
+
+
+def _raise_for(signum):
+    _state["raised"] = True
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _critical():
+    """A section no signal interrupts (creating and recording a temporary name, moving the
+    outputs into place, removing the temporary names): a signal that comes meanwhile is
+    raised at its end."""
+    prev = _state["defer"]
+    _state["defer"] = True
+    try:
+        yield
+    finally:
+        _state["defer"] = prev
+    if not prev and _received and not _state["raised"]:
+        _raise_for(_received[0])
 
 
 def _raise_interrupted(signum, frame):
     _received.append(signum)
-    if _state["raised"]:          # the first one is unwinding: let the clean-up finish
+    if _state["raised"] or _state["defer"]:   # unwinding, or in a critical section: later
         return
     if _compiling(frame):         # the exception would be lost: the signal again in 50 ms
         t = threading.Timer(0.05, os.kill, (os.getpid(), signum))
@@ -584,10 +603,7 @@ def _raise_interrupted(signum, frame):
         _state["timer"] = t
         t.start()
         return
-    _state["raised"] = True
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
-    raise Interrupted(signum)
+    _raise_for(signum)
 
 
 def check_interrupted() -> None:
@@ -613,7 +629,7 @@ def command(prog: str):
             old = {}
             if outer and threading.current_thread() is threading.main_thread():
                 _received.clear()
-                _state["raised"] = False
+                _state.update(raised=False, defer=False)
                 old[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_interrupted)
                 if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
                     old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupted)
