@@ -347,6 +347,16 @@ def test_every_double_parameter_has_finite_bounds():
             assert rng and all(math.isfinite(x) for x in rng), name
 
 
+def test_node_own_option_refusal_is_one_line(ros_env, tmp_path):
+    """``estimator --executor bogus`` (the node's own argparse option): exit 2 and one line,
+    not argparse's usage block."""
+    r = subprocess.run([sys.executable, '-m', 'tire_traction.estimator', '--executor', 'bogus'],
+                       env=_env(), capture_output=True, text=True, timeout=60, cwd=str(tmp_path))
+    assert r.returncode == 2
+    assert r.stderr.splitlines() == ["tire_traction_estimator: error: argument --executor: "
+                                     "invalid choice: 'bogus' (choose from 'events', 'single')"]
+
+
 def test_node_start_up_refusals_in_process(ros):
     """The same refusals from the constructor (``parameter_overrides``): a
     ConfigurationError naming the parameter, the node destroyed."""

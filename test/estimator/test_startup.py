@@ -78,13 +78,9 @@ def test_feeder_started_with_the_node_loses_nothing_after_the_match(ros_env, tmp
     assert 'input(s) taken while starting' in out, out[-2000:]
 
 
-def test_inputs_published_while_the_node_is_built_reach_log_and_core(ros, tmp_path):
-    """In one process, deterministically: a publisher thread starts publishing the moment its
-    publishers match the node's subscriptions, i.e. while the constructor is still declaring
-    parameters, opening the log and solving the model.  Every message is in the log (in
-    arrival order, with the receipt times the core got) and counted by the core; some were
-    taken by the start-up intake, so the hand-over to the live callbacks was exercised."""
-    n = 400
+def _early_feeder(ros, n):
+    """A publisher thread that starts publishing n triples (1 kHz) the moment its
+    publishers match the estimator's subscriptions; returns (thread, sent stamps)."""
     pub_node = ros.node('early_feeder')
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=n,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -109,6 +105,17 @@ def test_inputs_published_while_the_node_is_built_reach_log_and_core(ros, tmp_pa
 
     th = threading.Thread(target=feed)
     th.start()
+    return th, sent
+
+
+def test_inputs_published_while_the_node_is_built_reach_log_and_core(ros, tmp_path):
+    """In one process, deterministically: a publisher thread starts publishing the moment its
+    publishers match the node's subscriptions, i.e. while the constructor is still declaring
+    parameters, opening the log and solving the model.  Every message is in the log (in
+    arrival order, with the receipt times the core got) and counted by the core; some were
+    taken by the start-up intake, so the hand-over to the live callbacks was exercised."""
+    n = 400
+    th, sent = _early_feeder(ros, n)
     est = ros.add(TractionEstimator(context=ros.context, parameter_overrides=[
         Parameter('log_dir', value=str(tmp_path / 'logs')),
         Parameter('qos_reliability', value='reliable'), Parameter('qos_depth', value=n)]))
@@ -124,3 +131,29 @@ def test_inputs_published_while_the_node_is_built_reach_log_and_core(ros, tmp_pa
     got = _logged_stamps(path)
     for t in INPUTS:
         assert got[t] == sent, t            # all of them, in order
+
+
+def test_start_up_queue_is_bounded_and_what_it_dropped_is_counted(ros, tmp_path, monkeypatch):
+    """With the start-up queue limited to 5 inputs (``INTAKE_LIMIT``), the inputs beyond it
+    while the node is built are dropped and counted; everything else reaches log and core
+    (count in the core + dropped = sent), and the log holds exactly what the core counted."""
+    import tire_traction.estimator.node as node_module
+    monkeypatch.setattr(node_module, 'INTAKE_LIMIT', 5)
+    n = 300
+    th, sent = _early_feeder(ros, n)
+    est = ros.add(TractionEstimator(context=ros.context, parameter_overrides=[
+        Parameter('log_dir', value=str(tmp_path / 'logs')),
+        Parameter('qos_reliability', value='reliable'), Parameter('qos_depth', value=n)]))
+    th.join(timeout=60)
+    keys = ('wheel_speed', 'ground_speed', 'drawbar_force')
+    dropped = est._dropped_at_start
+    assert dropped > 0, 'the queue never reached its limit: the test did not test'
+    assert ros.spin_until(lambda: sum(est.core.input_stats(k).count for k in keys) + dropped
+                          == 3 * n, 20.0)
+    counted = {k: est.core.input_stats(k).count for k in keys}
+    path = est.log_path
+    est.destroy_node()
+    got = _logged_stamps(path)
+    assert {t: len(got[t]) for t in INPUTS} == {'/' + k: counted[k] for k in keys}
+    for t in INPUTS:                     # the kept ones: the first arrivals and then the rest
+        assert got[t] == sorted(got[t]) and set(got[t]) <= set(sent)

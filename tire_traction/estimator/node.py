@@ -307,6 +307,7 @@ class TractionEstimator(Node):
         self._intake = None
         for key, info in intake.qos_events:
             self._incompatible(key, info)
+        self._dropped_at_start = intake.dropped
         if intake.dropped:
             self.get_logger().warning(f'{intake.dropped} input(s) dropped at start-up (more '
                                       f'than {INTAKE_LIMIT} queued while the node was built)')
@@ -863,6 +864,10 @@ def parse_cli(argv: List[str]) -> argparse.Namespace:
                '(soil.*, tyre.*, model.*).')
     p.add_argument('--executor', choices=('events', 'single'), default=None,
                    help="override the 'executor' parameter")
+
+    def refuse(message):          # one line (main prints it), not argparse's usage block
+        raise ConfigurationError(message)
+    p.error = refuse
     return p.parse_args(argv)
 
 
