@@ -94,14 +94,24 @@ def test_signal_while_publishing_as_fast_as_it_can(ros, tmp_path):
 
 
 def test_coreutils_timeout_stops_a_sleeping_player(ros, tmp_path):
-    """``timeout 4 tire-traction play BAG --rate 1e-9`` (the issue: it ran 651 s under
-    ``timeout 60``): ``timeout`` sends SIGTERM after 4 s; with ``--preserve-status`` its exit
-    status is the player's own."""
+    """``timeout 10 tire-traction play BAG --rate 1e-9`` (the issue: it ran 651 s under
+    ``timeout 60``): ``timeout`` sends SIGTERM after 10 s -- while the player sleeps until its
+    second message, or, on a machine so loaded that it has not started playing by then,
+    earlier; either way it stops at once.  With ``--preserve-status`` the exit status is the
+    player's own."""
+    node = ros.node('sink')
+    got = []
+    node.create_subscription(TwistStamped, '/ground_speed', got.append, QoSProfile(depth=1000),
+                             raw=True)
     t0 = time.monotonic()
-    p, got = _start(ros, tmp_path, ['timeout', '--preserve-status', '-s', 'TERM', '8'],
-                    '--rate', '1e-9')
+    p = subprocess.Popen(['timeout', '--preserve-status', '-s', 'TERM', '10', sys.executable,
+                          '-m', 'tire_traction.cli', 'play', _bag(tmp_path),
+                          '--wait-subscribers', '1', '--rate', '1e-9'], env=_env(),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ros.spin_until(lambda: p.poll() is not None, 10 + STOP_WITHIN_S + 30)
     out, err, dt = _stopped(p, t0)
     assert p.returncode == 0, err
     assert 'Traceback' not in err, err
-    assert dt < 8 + STOP_WITHIN_S, dt
+    assert dt < 10 + STOP_WITHIN_S, dt
     assert 'stopped by SIGTERM' in out, out
+    assert len(got) <= 1                 # the second message is due in ~300 years
