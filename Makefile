@@ -9,7 +9,9 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
 # ROS 2 isolation: discovery on loopback only, and a random domain unless the caller
-# chose one (Fast DDS/Linux: 0-101 is the safe range). conftest re-randomises per test.
+# chose one (Fast DDS/Linux: 0-101 is the safe range).  It is the run's starting point: each
+# pytest-xdist worker takes its own share of 1..101, one free id per ROS test
+# (test/helpers/dds.py), so concurrent workers and concurrent runs never share a domain.
 ifeq ($(origin ROS_DOMAIN_ID),undefined)
 ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import random; print(random.randint(1, 101))')
 endif
@@ -33,10 +35,17 @@ $(STAMP): requirements.txt setup.py setup.cfg | $(VPY)
 	$(VPY) -m pip install -q -e .
 	touch $@
 
+# The suite in TEST_JOBS pytest-xdist workers (auto: one per core; 0: one process, no xdist),
+# the tests shared out one by one, those of an xdist_group together (--dist loadgroup).
+# pytest's exit status is make's: "no tests ran" (5) fails the target, and says so.
+TEST_JOBS ?= auto
+TEST_ARGS ?=
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	@echo "ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) ROS_AUTOMATIC_DISCOVERY_RANGE=$(ROS_AUTOMATIC_DISCOVERY_RANGE)"
-	$(VPY) -m pytest -q test
+	@rc=0; set -x; $(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup $(TEST_ARGS) test || rc=$$?; \
+	{ set +x; } 2>/dev/null; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest ran no tests (exit 5)" >&2; fi; exit $$rc
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -2,10 +2,10 @@
 
     python mutation/run.py [--label NAME] [--jobs N] [MODULE ...]
 
-MODULE is the stem of a config in this folder (slip, metrics, segmentation, core, reader,
-player; default: all).  Each module is mutated in its own copy of the repository (under the
-system temp folder: cosmic-ray writes each mutant into the source file, so the work tree is
-never touched), ``--jobs`` modules at a time.  For each module:
+MODULE is the stem of a config in this folder (``MODULES`` below; default: all).  Each
+module is mutated in its own copy of the repository (under the system temp folder: cosmic-ray
+writes each mutant into the source file, so the work tree is never touched), ``--jobs``
+modules at a time.  For each module:
 
 1. ``cosmic-ray init`` lists every mutation of the module;
 2. the mutations outside ``[cosmic-ray.filters.definitions] include`` (function names, the
@@ -38,7 +38,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-MODULES = ('slip', 'metrics', 'segmentation', 'core', 'reader', 'player')
+MODULES = ('slip', 'metrics', 'segmentation', 'core', 'reader', 'player',
+           'vehicle', 'vehicle_params', 'identification', 'advice', 'soil', 'writer',
+           'cdr', 'decode', 'types')
 
 # The operators used: arithmetic among + - * / (and & | on numpy masks), comparisons to
 # their boundary (< <=, > >=) and to their negation, deleting a unary - / not / ~, adding a

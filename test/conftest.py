@@ -1,20 +1,45 @@
 """Shared fixtures: isolated DDS per test, one rclpy Context per test, bounded spins.
 
-Each test that touches ROS gets a random ROS_DOMAIN_ID and localhost-only discovery, set
-before ``rclpy.init(context=...)`` (subprocesses inherit them through ``os.environ``).
-rclpy is imported only by those fixtures: without rclpy the ROS-free tests still run and
-the ROS ones are skipped.
+Each test that touches ROS gets its own ROS_DOMAIN_ID (:mod:`helpers.dds`: the next id of
+this pytest-xdist worker's share, so concurrent workers never meet) and localhost-only
+discovery, set before ``rclpy.init(context=...)`` (subprocesses inherit them through
+``os.environ``).  Tests that start ROS processes without the fixture run in their worker's
+current domain (set for the whole worker at start-up).  rclpy is imported only by those
+fixtures: without rclpy the ROS-free tests still run and the ROS ones are skipped.
 """
 import os
-import random
 
 import pytest
+
+from helpers import dds
+
+_OFFSET = dds.run_offset()
+# the worker's own domain (held for the whole run) and localhost discovery for everything it
+# starts; the ROS tests take one each from _DOMAINS
+_WORKER_DOMAIN = dds.Domains(*dds.worker(), offset=_OFFSET)
+os.environ['ROS_DOMAIN_ID'] = str(_WORKER_DOMAIN.next())
+_DOMAINS = dds.Domains(*dds.worker(), offset=_OFFSET)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+
+
+def pytest_report_header(config):
+    k, n = dds.worker()
+    return (f'DDS: ROS_DOMAIN_ID {dds.FIRST}..{dds.LAST}, (id - {dds.FIRST}) % {n} == the '
+            f'worker index, one free id per test from {_OFFSET}; discovery LOCALHOST')
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if exitstatus == pytest.ExitCode.NO_TESTS_COLLECTED:
+        # say it in words: a run that tested nothing must not pass for a green one
+        session.config.get_terminal_writer().line(
+            'pytest: no tests ran (exit 5): the selection matched nothing', red=True)
 
 
 @pytest.fixture
 def ros_env(monkeypatch):
-    """Random domain id + localhost discovery in os.environ (also for subprocesses)."""
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(random.randint(1, 101)))
+    """This test's own domain id + localhost discovery in os.environ (also for subprocesses)."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(_DOMAINS.next()))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     return dict(os.environ)

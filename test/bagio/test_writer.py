@@ -314,3 +314,43 @@ def test_kill9_thread_alone_keeps_all_but_the_last_flush_period(tmp_path):
     written_before, got, damaged = _kill9_writer(tmp_path, 0.5, 0.001, False, 2.2)
     assert damaged
     assert written_before and got[:len(written_before)] == written_before
+
+
+def _wait(cond, timeout=10.0):
+    end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.005)
+    return True
+
+
+def test_defaults_are_the_documented_ones_and_the_thread_keeps_them(tmp_path):
+    """The defaults the docs state (module docstring, docs/node.md): flush every 0.5 s,
+    metadata every 1 s, 1 M records / 256 MiB queued, 0.1 s wait for room, 256 KiB chunks,
+    zstd, poll 10 ms.  And the writer thread's schedule with them, on a clock the test
+    drives (nothing calls tick() or flush()): the chunk stays in memory until 0.5 s after the
+    last flush, goes to the file at 0.5 s; metadata.yaml states the new count at 1 s, not at
+    0.5 s.  A longer default period would lose more than the docs promise to kill -9."""
+    t = [100.0]
+    w = BagWriter(tmp_path, clock=lambda: t[0])
+    assert (w.flush_period_s, w.metadata_period_s, w.full_wait_s) == (0.5, 1.0, 0.1)
+    assert (w.max_pending, w.max_pending_bytes) == (1 << 20, 256 << 20)
+    assert (w._chunk_size, w._compression, w._poll_s, w._fsync) == (256 * 1024, 'zstd',
+                                                                      0.01, False)
+    with w:
+        ch = w.add_topic('/f', WT)
+        size = os.path.getsize(w.mcap_path)
+        w.write(ch, _msg(1), 1)
+        assert _wait(lambda: w.pending == 0)               # drained into the chunk ...
+        t[0] = 100.49
+        time.sleep(0.1)                                    # ten polls: nothing may happen
+        assert os.path.getsize(w.mcap_path) == size        # ... which is not flushed yet
+        t[0] = 100.5
+        assert _wait(lambda: os.path.getsize(w.mcap_path) > size)     # flushed at 0.5 s
+        assert _meta(w.path)['message_count'] == 0         # metadata: not yet due
+        t[0] = 100.99
+        time.sleep(0.1)
+        assert _meta(w.path)['message_count'] == 0
+        t[0] = 101.0
+        assert _wait(lambda: _meta(w.path)['message_count'] == 1)     # rewritten at 1 s

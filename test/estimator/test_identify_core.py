@@ -430,6 +430,34 @@ def test_a_clock_jump_keeps_the_passes_and_starts_a_new_time_line():
     assert se[n:] == se[:n]                                 # same stamps, the loop's
 
 
+def test_a_clock_jump_restarts_the_advice_a_loop_advises_as_its_first_lap():
+    """advice on (identify off: the configured soil on both laps): a stretch of the bag
+    from the middle of the first pass to the middle of the second played twice with the
+    same stamps (a simulator reset while ploughing: working before and after the jump).
+    The second lap's ~/optimal_slip is exactly the one a fresh core gives for that stretch
+    (the averaged slip restarts, the periods of the old line are dropped, not folded into
+    the new one); the first lap's is that run's up to the periods still open at the jump."""
+    part = messages()[3000:12000]
+    shift = part[-1][2] - part[0][2] + S
+    again = [(t, d, rx + shift) for t, d, rx in part]
+    adv = {'advice.enabled': True, 'advice.slip_high_margin_pct': 1.0,
+           'advice.slip_low_margin_pct': 1.0}
+    once = Run(**adv).feed(part)
+    loop = Run(**adv).feed(list(part) + again)
+    assert loop.core.clock_jumps == 1
+    ref = [(a[0],) + a[2:] for a in once.out['optimal_slip']]
+    lap1 = [(a[0],) + a[2:] for a in loop.out['optimal_slip'] if a[1] < again[0][2]]
+    lap2 = [(a[0],) + a[2:] for a in loop.out['optimal_slip'] if a[1] >= again[0][2]]
+    assert len(ref) > 60 and sum(1 for a in ref if a[3] == a[3]) > 40
+    assert ref[0][3] == ref[0][3] and ref[-1][3] == ref[-1][3]     # working at both ends
+    assert _key(lap2) == _key(ref)
+    assert len(ref) - 2 <= len(lap1) <= len(ref) and _key(lap1) == _key(ref[:len(lap1)])
+    # the status after the loop: the same words as after the first run
+    a = {s.name: s for s in once.core.statuses(once.now[0])}['slip advice']
+    b = {s.name: s for s in loop.core.statuses(loop.now[0])}['slip advice']
+    assert (a.level, a.message) == (b.level, b.message)
+
+
 # ----------------------------------------------------------------------------- tractor mode
 def test_tractor_mode_fits_the_pull_and_advises_on_the_tractors_te():
     """vehicle.kind tractor: the identifier fits the tractor's drawbar pull

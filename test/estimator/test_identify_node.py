@@ -75,7 +75,8 @@ def test_the_node_over_dds_ends_with_the_estimate_of_calibrate_online(ros_env, t
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         pub = subprocess.run([sys.executable, str(HELPERS / 'bag_publisher.py'), str(BAG),
-                              '8000'], env=ros_env, capture_output=True, text=True,
+                              '8000', '--follow', NS + 'slip'],
+                             env=ros_env, capture_output=True, text=True,
                              timeout=120)
         assert pub.returncode == 0, pub.stderr
         sent = json.loads(pub.stdout)

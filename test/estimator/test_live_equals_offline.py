@@ -57,7 +57,8 @@ def test_live_node_over_dds_equals_estimate(ros_env, tmp_path):
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         pub = subprocess.run([sys.executable, str(HELPERS / 'bag_publisher.py'), str(bag),
-                              '2000'], env=ros_env, capture_output=True, text=True, timeout=120)
+                              '2000', '--follow', NS + 'slip'],
+                             env=ros_env, capture_output=True, text=True, timeout=120)
         assert pub.returncode == 0, pub.stderr
         sent = json.loads(pub.stdout)
         end = time.monotonic() + 30

@@ -259,9 +259,14 @@ def test_stale_input_diagnostics_and_resume(ros, tmp_path):
               slip_reference='wheel')
     t = [10_000_000_000]
     wheel_t, ground_t = [], []
+    m0 = time.monotonic_ns()
 
     def tick(ground=True):
-        t[0] += 20_000_000
+        # stamped as a sensor stamps, by its clock (20 ms apart at least): on a slow machine
+        # the ticks take longer than 20 ms, and stamps 20 ms apart would fall behind the
+        # receipt times -- the wheel input's (receipt - stamp) growing past the ground's
+        # frozen one by more than the sync tolerance is a stamp-skew WARN, not OK
+        t[0] = max(t[0] + 20_000_000, 10_000_000_000 + time.monotonic_ns() - m0)
         rig.pw.publish(joint_state(t[0], 2.0))
         wheel_t.append(t[0])
         if ground:
@@ -452,7 +457,7 @@ def test_second_process_over_dds(ros, tmp_path):
     try:
         assert ros.spin_until(lambda: lis.pw.get_subscription_count() >= 1
                               and lis.pg.get_subscription_count() >= 1
-                              and lis.node.count_publishers(NS + 'slip') >= 1, 20.0)
+                              and lis.node.count_publishers(NS + 'slip') >= 1, 60.0)
         base = random.randrange(1, 10**6) * 10**9      # stamps of this test only
         sent = []
 
@@ -493,7 +498,7 @@ def test_kill9_log_readable_up_to_one_second_before(ros, tmp_path):
     proc = _spawn_estimator(tmp_path)
     try:
         assert ros.spin_until(lambda: lis.pw.get_subscription_count() >= 1
-                              and lis.node.count_publishers(NS + 'slip') >= 1, 20.0)
+                              and lis.node.count_publishers(NS + 'slip') >= 1, 60.0)
         sent = []          # (monotonic time, stamp)
         t = 1_000_000_000
         end = time.monotonic() + 2.0

@@ -77,7 +77,7 @@ def stop_once(env, log_dir, sig, delay_s, executor, fed=False):
          '-p', 'log_flush_period_s:=0.1'],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        end = time.monotonic() + 20
+        end = time.monotonic() + 60
         while not _handlers_installed(proc.pid):
             assert proc.poll() is None and time.monotonic() < end, 'no signal handlers'
             time.sleep(0.001)
@@ -88,7 +88,7 @@ def stop_once(env, log_dir, sig, delay_s, executor, fed=False):
                 time.sleep(0.05)
         time.sleep(delay_s)
         proc.send_signal(sig)
-        out = proc.communicate(timeout=30)[0].decode(errors='replace')
+        out = proc.communicate(timeout=60)[0].decode(errors='replace')
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -142,7 +142,7 @@ def test_second_signal_during_shutdown_is_harmless(feeder, ros_env, tmp_path, ga
          '-p', f'log_dir:={tmp_path / "logs"}'],
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        end = time.monotonic() + 20
+        end = time.monotonic() + 60
         while not _handlers_installed(proc.pid):
             assert proc.poll() is None and time.monotonic() < end, 'no signal handlers'
             time.sleep(0.001)
@@ -154,7 +154,7 @@ def test_second_signal_during_shutdown_is_harmless(feeder, ros_env, tmp_path, ga
         time.sleep(gap_s)
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
-        out = proc.communicate(timeout=30)[0].decode(errors='replace')
+        out = proc.communicate(timeout=60)[0].decode(errors='replace')
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -68,7 +68,7 @@ class Rig:
             self.node.create_subscription(typ, NS + k, self.got[k].append, qos)
         self.diag = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
-        assert ros.spin_until(self._connected, 30.0), 'no discovery between rig and estimator'
+        assert ros.spin_until(self._connected, 60.0), 'no discovery between rig and estimator'
 
     def _connected(self):
         return (all(p.get_subscription_count() >= 1 for p in (self.pw, self.pg, self.pf))
@@ -95,7 +95,7 @@ class Rig:
         if f is not None:
             self.pf.publish(wrench(t_ns, f))
         if wait:
-            assert self.ros.spin_until(lambda: self.pairs() > n0, 20.0)
+            assert self.ros.spin_until(lambda: self.pairs() > n0, 60.0)
 
     def wait_outputs(self, key, n, timeout=20.0):
         assert self.ros.spin_until(lambda: len(self.got[key]) >= n, timeout), \

@@ -272,3 +272,164 @@ def test_tractor_arrays_follow_the_slip_rules():
             'rear_load_n', 'rear_net_traction_n', 'rear_gross_traction_n',
             'rear_motion_resistance_n', 'front_net_traction_n'} <= set(rows[0])
     assert isinstance(repr(tm), str) and isinstance(tm, TractorModel)
+
+
+# --------------------------------------------------------------- the per-message path by hand
+def hand_point(s, sf=None, pull=None, *, lead=0.0, front_driven=True, L=2.5, h=0.5,
+               wf0=15e3, wr0=30e3):
+    """``TractorModel.evaluate_one`` written out from the D497 rules with the Brixius
+    equations above (2 wheels per axle): slips clipped to [0, 1]; the front slip measured or
+    from the lead; the loads of the measured pull or of the fixed point (brentq); the rear
+    wheel's efficiency (1 - s) NT / GT.  Returns the same 11-tuple less the evaluation count
+    and the clamp flag."""
+    sr = min(max(s, 0.0), 1.0)
+    if sf is None:
+        sf = 1 - (1 - sr) / (1 + lead) if front_driven else math.nan
+    if sf == sf:
+        sf = min(max(sf, 0.0), 1.0)
+
+    def axles(P):
+        wf, wr = wf0 - P * h / L, wr0 + P * h / L
+        g_r, m_r = gt(REAR, wr / 2, sr), mr(REAR, wr / 2, sr)
+        if front_driven:
+            g_f = gt(FRONT, wf / 2, sf)
+            ntf = 2 * (g_f - mr(FRONT, wf / 2, sf))
+        else:
+            g_f, ntf = 0.0, -2 * mr(FRONT, wf / 2, 0.0)
+        return wf, wr, g_r, m_r, g_f, ntf
+
+    def pull_of(P):
+        _, _, g_r, m_r, _, ntf = axles(P)
+        return 2 * (g_r - m_r) + ntf
+
+    P = pull_of(pull) if pull is not None else brentq(lambda x: pull_of(x) - x, -45e3, 45e3,
+                                                      xtol=1e-9)
+    wf, wr, g_r, m_r, g_f, ntf = axles(P if pull is None else pull)
+    if P <= 0:
+        te = 0.0
+    elif front_driven:
+        te = 0.0 if sr >= 1 or sf >= 1 else P / (2 * g_r / (1 - sr) + 2 * g_f / (1 - sf))
+    else:
+        te = 0.0 if sr >= 1 else (1 - sr) * P / (2 * g_r)
+    ntw = g_r - m_r
+    eff = (1 - sr) * ntw / g_r if ntw > 0 else 0.0
+    return P, te, sf, ntf, wf, 2 * ntw, wr, ntw, eff
+
+
+def _close(got, exp, err):
+    """got (evaluate_one, load tables) against the hand values: forces within 1.5x the
+    tables' measured error, ratios within that error relative to the force on top (1e-4)."""
+    names = ('P', 'TE', 'front slip', 'front NT', 'front load', 'rear NT', 'rear load',
+             'rear wheel NT', 'rear wheel eff')
+    for k, (a, b) in enumerate(zip(got, exp)):
+        if k == 2:
+            assert (a == b) or (math.isnan(a) and math.isnan(b)), names[k]
+        elif k in (1, 8):
+            # a ratio of forces: the tables' error relative to the forces it is made of
+            f = exp[0] if k == 1 else exp[7]
+            rel = 1e-4 + (3.0 * err / abs(f) if f else 0.0)
+            assert a == pytest.approx(b, rel=rel, abs=1e-9), names[k]
+        else:
+            assert abs(a - b) <= 1.5 * err + 1e-6, (names[k], a, b)
+
+
+CASES = [  # (rear slip, measured front slip or None, measured pull or None)
+    (0.12, None, None), (0.12, None, 8000.0), (-0.3, None, None), (0.0, None, 4000.0),
+    (1.4, None, None), (1.0, None, 9000.0), (0.2, -0.15, None), (0.2, 1.3, None),
+    (0.2, 0.05, 6000.0), (0.35, 1.0, None), (0.08, 0.0, None), (0.6, -2.0, 12000.0)]
+
+
+@pytest.mark.parametrize('lead', [0.0, 0.04, -0.06])
+def test_evaluate_one_is_the_hand_computation_mfwd(lead):
+    """The estimator's per-message call, every element of what it returns, against
+    ``hand_point`` (no call of the package's tractor code): rear and measured front slips
+    below 0 and above 1 (clipped), a negative lead that puts the front slip from the lead
+    below 0 at small rear slip (clipped), the measured pull (no iteration) or the fixed
+    point."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': lead})
+    tm = build_tractor(p, v, 'brixius')
+    err = sum(2 * e['net_n'] for e in tm.table_error().values())
+    assert err < 1.0
+    for s, sf, pull in CASES + [(0.01, None, None), (0.03, None, 2000.0)]:
+        got = tm.evaluate_one(s, math.nan if sf is None else sf,
+                              math.nan if pull is None else pull)
+        exp = hand_point(s, sf, pull, lead=lead)
+        _close(got[:9], exp, err)
+        assert got[9] == 0 if pull is not None else 2 <= got[9] <= 10, (s, sf, pull)
+        assert got[10] is False
+        st = tm.solve(s, sf, pull, exact=True)              # the exact path too
+        assert st.drawbar_pull == pytest.approx(exp[0], abs=1e-6)
+        assert st.front_slip == got[2] or math.isnan(st.front_slip)
+        assert (st.front.load, st.rear.load) == (pytest.approx(exp[4], abs=1e-6),
+                                                 pytest.approx(exp[6], abs=1e-6))
+        assert st.tractive_efficiency == pytest.approx(exp[1], rel=1e-9, abs=1e-12)
+        assert st.rear.net_traction == pytest.approx(exp[5], abs=1e-6)
+        assert st.front.net_traction == pytest.approx(exp[3], abs=1e-6)
+
+
+def test_evaluate_one_is_the_hand_computation_2wd():
+    """2WD: the front rolls (MR at zero slip whatever front slip is given), TE is
+    (1 - s) P / (n GT) of the rear, the front slip is NaN unless measured."""
+    p, v = params()
+    tm = build_tractor(p, v, 'brixius')
+    err = sum(2 * e['net_n'] for e in tm.table_error().values())
+    for s, sf, pull in CASES:
+        got = tm.evaluate_one(s, math.nan if sf is None else sf,
+                              math.nan if pull is None else pull)
+        exp = hand_point(s, sf, pull, front_driven=False)
+        _close(got[:9], exp, err)
+        st = tm.solve(s, sf, pull, exact=True)
+        assert st.front.gross_traction == 0.0 and not st.front.driven
+        assert st.front.motion_resistance == pytest.approx(-exp[3], abs=1e-6)
+        assert st.drawbar_pull == pytest.approx(exp[0], abs=1e-6)
+
+
+def test_array_paths_are_the_per_message_path():
+    """net_traction / efficiency / predict / curve over arrays: element by element the
+    per-message values (NaN slip gives NaN, shape kept), the curve's axle arrays the
+    states' and its rows the JSON layout of those values."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': 0.03})
+    tm = build_tractor(p, v, 'brixius')
+    s = np.array([[0.0, 0.07, np.nan], [0.3, 1.2, -0.1]])
+    P, te = tm.predict(s)
+    assert P.shape == te.shape == (2, 3)
+    for idx in np.ndindex(s.shape):
+        x = s[idx]
+        if math.isnan(x):
+            assert math.isnan(P[idx]) and math.isnan(te[idx])
+            continue
+        r = tm.evaluate_one(x)
+        assert (P[idx], te[idx]) == (r[0], r[1])
+        assert tm.net_traction(float(x)) == r[0] and tm.efficiency(float(x)) == r[1]
+    grid = np.array([0.05, 0.15, 0.4])
+    c = tm.curve(grid)
+    rows = c.rows()
+    for i, x in enumerate(grid):
+        st = tm.solve(x)
+        hp = hand_point(x, lead=0.03)
+        assert c.drawbar_pull[i] == st.drawbar_pull and c.iterations[i] == st.iterations
+        assert (c.front_load[i], c.rear_load[i]) == (st.front_load, st.rear_load)
+        assert c.front_slip[i] == st.front_slip == pytest.approx(1 - (1 - x) / 1.03)
+        assert c.tractive_efficiency[i] == st.tractive_efficiency
+        for name in ('front', 'rear'):
+            a = getattr(st, name)
+            assert c.axles[name]['net_traction_n'][i] == a.net_traction
+            assert c.axles[name]['gross_traction_n'][i] == a.gross_traction
+            assert c.axles[name]['motion_resistance_n'][i] == a.motion_resistance
+            assert c.axles[name]['load_n'][i] == a.load
+            assert c.axles[name]['slip'][i] == a.slip
+            assert rows[i][f'{name}_net_traction_n'] == a.net_traction
+            assert rows[i][f'{name}_gross_traction_n'] == a.gross_traction
+            assert rows[i][f'{name}_motion_resistance_n'] == a.motion_resistance
+        assert rows[i]['drawbar_pull_n'] == st.drawbar_pull
+        assert rows[i]['tractive_efficiency'] == st.tractive_efficiency
+        assert (rows[i]['front_load_n'], rows[i]['rear_load_n']) == (st.front_load,
+                                                                     st.rear_load)
+        assert (rows[i]['slip'], rows[i]['front_slip']) == (x, st.front_slip)
+        # and the hand computation
+        err = sum(2 * e['net_n'] for e in tm.table_error().values())
+        assert abs(st.drawbar_pull - hp[0]) <= 1.5 * err + 1e-6
+        assert st.rear.gross_traction == pytest.approx(
+            2 * gt(REAR, hp[6] / 2, x), abs=1.5 * err + 1e-6)
+        assert st.rear.motion_resistance == pytest.approx(
+            2 * mr(REAR, hp[6] / 2, x), abs=1.5 * err + 1e-6)

@@ -176,6 +176,43 @@ def test_wheel_groups_mean_agreement_and_power(store):
     assert (wr, wf) == (2.5, 2.0) and math.isnan(pr) and math.isnan(pf)
 
 
+def test_one_reader_over_a_stream_of_reordered_and_renamed_joints(store):
+    """One decoder over a stream (its name cache in use), the case the cache must not get
+    wrong: the same frame id (so the names start at the same offset) and names of equal
+    lengths, reordered or one renamed from message to message, with and without effort.
+    Each message decodes to what rosbags' deserializer gives for it (the expected fields
+    computed from that, not from the fast path), the selected joint's own velocity."""
+    rng = random.Random(21)
+    pool = ['rear_left', 'rear_rite', 'front_lft', 'frontrght']      # all 9 bytes
+    t = 1_700_000_000_000_000_000
+    for joints in [('rear_left',), ('rear_rite', 'rear_left'), ()]:
+        dec = make_decoder('wheel', JOINT_STATE, joints)
+        rd = JointStateReader(joints)
+        fast = 0
+        for i in range(200):
+            names = rng.sample(pool, rng.randint(2, 4))
+            if rng.random() < 0.8:                          # mostly: the selection is there
+                for j in joints:
+                    if j not in names:
+                        names[rng.randrange(len(names))] = j
+                names = list(dict.fromkeys(names))
+            vel = [float(10 * i + k) for k in range(len(names))]
+            eff = [] if rng.random() < 0.3 else [float(-10 * i - k) for k in range(len(names))]
+            buf = _rb_joint_state(store, t + i, names, vel, eff, frame='base_link')
+            exp = _expected_js(store.deserialize_cdr(buf, JOINT_STATE), joints)
+            if exp is SignalError:
+                with pytest.raises(SignalError):
+                    dec(buf)
+                assert rd(buf) is MISSING
+                continue
+            r = dec(buf)
+            assert (r.stamp_ns, r.names, r.velocity, r.effort) == exp, (i, names, joints)
+            fr = rd(buf)
+            assert fr == exp, (i, names, joints)
+            fast += 1
+        assert fast > 100
+
+
 # --------------------------------------------------------------------------- rclpy
 def _expected_js(msg, joints):
     """What the decode path gives for a JointState: (stamp, names, velocity, effort) or a
