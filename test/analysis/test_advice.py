@@ -133,3 +133,102 @@ def test_levels_are_the_diagnostics_levels_of_the_node():
 def test_bad_margins_raise():
     with pytest.raises(ValueError, match="high_margin"):
         SlipAdvisor(high_margin=-0.1)
+
+
+class _Closed:
+    """TE(s) = s e^(-s / a): its maximum is at s = a, TE = a / e (closed form); with
+    predict_one as the wheel models have it (the refinement's plain-float path)."""
+
+    def __init__(self, a):
+        self.a = a
+        self.calls = 0
+
+    def efficiency(self, s):
+        s = np.asarray(s, dtype=float)
+        return s * np.exp(-s / self.a)
+
+    def predict_one(self, s):
+        self.calls += 1
+        return 0.0, s * math.exp(-s / self.a)
+
+
+@pytest.mark.parametrize("a", [0.0137, 0.1, 0.2345, 0.4])
+def test_optimum_of_a_closed_form_curve(a):
+    """The optimum of TE(s) = s exp(-s/a) is s* = a, TE* = a/e: found to 1e-6 in slip
+    (the documented tolerance), TE to rounding, through predict_one, not at the bound."""
+    m = _Closed(a)
+    o = optimal_slip(m)
+    assert o.found and not o.at_bound and o.reason == ""
+    assert abs(o.slip - a) <= 1e-6
+    assert o.efficiency == pytest.approx(a / math.e, rel=1e-11)
+    assert m.calls > 3                                    # refined on the plain-float path
+    # a search range ending before the maximum: at the bound, the end of the range
+    h = optimal_slip(_Closed(0.5), hi=0.3)
+    assert h.found and h.at_bound and h.slip == pytest.approx(0.3, abs=2e-7)
+    with pytest.raises(ValueError):
+        optimal_slip(m, hi=0.0)
+    with pytest.raises(ValueError):
+        optimal_slip(m, hi=1.5)
+
+
+def test_advice_boundaries_exactly_and_the_documented_defaults():
+    """WARN strictly beyond s* + high margin or s* - low margin (exactly representable
+    values: at the margin it is OK); the defaults 5 / 5 points, 10 s, 500 N, the search to
+    0.6; the numbers behind the words."""
+    from tire_traction.analysis.advice import SLIP_SEARCH_MAX
+    from tire_traction.config import AdviceSettings
+    best = SlipOptimum(0.125, 0.75)
+    assert advise(0.1875, best, high_margin=0.0625).level == LEVEL_OK
+    assert advise(0.1875 + 2 ** -40, best, high_margin=0.0625).level == LEVEL_WARN
+    assert advise(0.0625, best, low_margin=0.0625).level == LEVEL_OK
+    assert advise(0.0625 - 2 ** -40, best, low_margin=0.0625).level == LEVEL_WARN
+    assert advise(0.175, best).level == LEVEL_OK and advise(0.1751, best).level == LEVEL_WARN
+    assert advise(0.075, best).level == LEVEL_OK and advise(0.0749, best).level == LEVEL_WARN
+    a = advise(0.2, best, high_margin=0.05, low_margin=0.04, efficiency=0.7)
+    assert dict(a.values) == {'slip': '0.2000', 'efficiency': '0.7000',
+                              'optimal_slip': '0.1250', 'optimal_efficiency': '0.7500',
+                              'high_margin': '0.0500', 'low_margin': '0.0400',
+                              'state': 'above'}
+    assert a.vector == (0.125, 0.75, 0.7)
+    adv = SlipAdvisor()
+    assert (adv.high_margin, adv.low_margin, adv.averaging_s, adv.force_threshold_n) == (
+        0.05, 0.05, 10.0, 500.0)
+    assert SLIP_SEARCH_MAX == 0.6
+    s = AdviceSettings(slip_high_margin=0.03, slip_low_margin=0.02, averaging_s=4.0)
+    adv = SlipAdvisor.from_settings(s, 750.0)
+    assert (adv.high_margin, adv.low_margin, adv.averaging_s, adv.force_threshold_n) == (
+        0.03, 0.02, 4.0, 750.0)
+
+
+def test_advisor_fold_by_hand():
+    """SlipAdvisor.fold against the rule written out: working when at least half of the
+    period's forces are at or above the threshold (exactly half and exactly the threshold
+    count); the average moves by 1 - exp(-dt / tau) of the step; a period stamped before
+    the last one (time went back) moves it by nothing; no valid slip: STALE and
+    forgotten; the current TE is the model's at the average."""
+    m = _Closed(0.15)
+    o = optimal_slip(m)
+    adv = SlipAdvisor(averaging_s=4.0, force_threshold_n=500.0)
+    a = adv.fold(1.0, 4, 0.4, 4, 2, o, m)          # 2 of 4 working: working
+    assert a.slip == pytest.approx(0.1, rel=1e-15) and a.efficiency == m.predict_one(0.1)[1]
+    a = adv.fold(3.0, 2, 0.6, 2, 1, o, m)          # dt 2 s: 1 - e^-0.5 of (0.3 - 0.1)
+    want = 0.1 + (1 - math.exp(-0.5)) * 0.2
+    assert a.slip == pytest.approx(want, rel=1e-14)
+    a = adv.fold(2.0, 1, 0.5, 1, 1, o, m)          # stamped before: dt < 0, no move
+    assert a.slip == pytest.approx(want, rel=1e-14)
+    a = adv.fold(4.0, 3, 0.3, 3, 1, o, m)          # 1 of 3 working: not working
+    assert a.level == LEVEL_OK and 'not working' in a.message and math.isnan(adv.slip)
+    assert a.message == 'not working (drawbar force below 500 N): no slip advice'
+    assert dict(a.values) == {'slip': '0.1000', 'state': 'not working'}
+    assert adv.fold(5.0, 0, 0.0, 5, 5, o, m).level == LEVEL_STALE
+    a = adv.fold(6.0, 1, 0.2, 0, 0, o, m)          # no force at all: not working
+    assert 'not working' in a.message
+    adv.add_force(500.0)                            # exactly the threshold: working
+    adv.add_force(499.9)
+    adv.add_slip(0.25)
+    a = adv.report(7.0, o, m)
+    assert a.slip == 0.25 and a.level == LEVEL_WARN
+    adv.reset()
+    assert math.isnan(adv.slip)
+    a = adv.fold(1.0, 1, 0.05, 1, 1, o, m)          # after a reset: no history at all
+    assert a.slip == 0.05

@@ -117,3 +117,101 @@ def test_yaml_lines_round_trip(tmp_path):
     # unset stays unset
     assert 'tyre:' in f.read_text() and 'lug_height_m' not in f.read_text()
     assert math.isclose(vp['axle.front.rolling_radius_m'], 0.6)
+
+
+def _doc_table():
+    """docs/tractor.md's parameter table: {name: (type, default text, range text)}."""
+    rows = {}
+    for line in (REPO / 'docs' / 'tractor.md').read_text().splitlines():
+        cells = [c.strip() for c in line.replace('\\|', '\x00').split('|')[1:-1]]
+        if len(cells) == 7 and cells[0].startswith('`') and cells[0][1:-1] in VEHICLE_PARAMETERS:
+            rows[cells[0][1:-1]] = (cells[1], cells[2].strip('`'),
+                                    cells[3].replace('\x00', '|').replace('−', '-'))
+    return rows
+
+
+def _parse_range(text):
+    """'(0, 20]' -> (0.0, 20.0, False, True)."""
+    lo, hi = text[1:-1].split(',')
+    return float(lo), float(hi), text[0] == '[', text[-1] == ']'
+
+
+def test_every_parameter_is_as_docs_tractor_md_says_and_its_bounds_hold():
+    """Each vehicle parameter of docs/tractor.md's table (every one but the axle tyres, which
+    are tyre.*'s): the type, the default and the range or choices the docs give are the
+    spec's; and validate_vehicle keeps to that range exactly -- each bound accepted when the
+    docs include it, refused when they exclude it, a step beyond refused (one line naming
+    the parameter)."""
+    docs = _doc_table()
+    named = {n for n in VEHICLE_PARAMETERS if '.tyre.' not in n}
+    assert set(docs) == named, named ^ set(docs)
+    d = vehicle_defaults()
+    types = {'double': 'double', 'integer': 'integer', 'bool': 'bool', 'string': 'string',
+             'string array': 'string_array'}
+    checked = 0
+    for name, (typ, default, rng) in docs.items():
+        spec = VEHICLE_PARAMETERS[name]
+        assert spec.type == types[typ], name
+        want = {'unset': None, 'true': True, 'false': False}.get(default, default)
+        if spec.type == 'double' and want is not None:
+            want = float(want)
+        elif spec.type == 'integer':
+            want = int(want)
+        assert d[name] == want and type(d[name]) is type(want), name
+        if '|' in rng:
+            assert spec.choices == tuple(c.strip() for c in rng.split('|')), name
+            for c in spec.choices:
+                assert validate_vehicle({name: c})[name] == c
+            with pytest.raises(ParameterError, match=name):
+                validate_vehicle({name: spec.choices[0].upper()})
+            continue
+        if not rng:
+            continue
+        lo, hi, lo_in, hi_in = _parse_range(rng)
+        assert (spec.min_value, spec.max_value, spec.min_inclusive, spec.max_inclusive) == (
+            lo, hi, lo_in, hi_in), name
+        step = 1 if spec.type == 'integer' else 1e-9 * max(1.0, abs(hi))
+        for v, ok in ((lo, lo_in), (hi, hi_in), (lo - step, False), (hi + step, False)):
+            v = int(v) if spec.type == 'integer' else v
+            if ok:
+                assert validate_vehicle({name: v})[name] == v, (name, v)
+            else:
+                with pytest.raises(ParameterError, match=name) as e:
+                    validate_vehicle({name: v})
+                assert e.value.name == name and '\n' not in str(e.value)
+                assert spec.range_text() in str(e.value)
+            checked += 1
+    assert checked >= 4 * 8
+    assert VEHICLE_PARAMETERS['vehicle.wheelbase_m'].range_text() == '(0, 20] m'
+    assert VEHICLE_PARAMETERS['vehicle.front_lead'].range_text() == '[-0.5, 0.5] -'
+    assert VEHICLE_PARAMETERS['axle.rear.wheels'].range_text() == '[1, 8]'
+
+
+def test_to_vehicle_carries_every_parameter_to_the_si_description():
+    """to_vehicle by hand: kN -> N, each axle's own wheels, driven flag, joints, rolling
+    radius (set, or the given default, or 0.79 m), the geometry; the front tyre's own
+    section and the rear's inherited one."""
+    p = defaults()
+    v = {'vehicle.kind': 'tractor', 'vehicle.wheelbase_m': 2.7, 'vehicle.hitch_height_m': 0.6,
+         'vehicle.front_lead': -0.03, 'axle.front.static_load_kn': 21.0,
+         'axle.front.driven': True, 'axle.front.wheels': 2,
+         'axle.front.joints': ['fl', 'fr'], 'axle.front.rolling_radius_m': 0.61,
+         'axle.front.tyre.section_width_m': 0.31, 'axle.rear.static_load_kn': 33.0,
+         'axle.rear.wheels': 4, 'axle.rear.joints': ['rl', 'rr']}
+    veh, fsi, rsi = to_vehicle(p, v)
+    assert (veh.wheelbase, veh.hitch_height, veh.front_lead) == (2.7, 0.6, -0.03)
+    assert (veh.front.static_load, veh.front.driven, veh.front.wheels, veh.front.joints,
+            veh.front.rolling_radius) == (21e3, True, 2, ('fl', 'fr'), 0.61)
+    assert (veh.rear.static_load, veh.rear.driven, veh.rear.wheels, veh.rear.joints,
+            veh.rear.rolling_radius) == (33e3, True, 4, ('rl', 'rr'), 0.79)
+    assert fsi.section_width == 0.31 and rsi.section_width == p['tyre.section_width_m']
+    assert (fsi.load, rsi.load) == (10.5e3, 8.25e3)
+    assert to_vehicle(p, v, rolling_radius_m=0.8)[0].rear.rolling_radius == 0.8
+    assert veh.weight == 54e3 and veh.transfer_ratio == pytest.approx(0.6 / 2.7)
+    # a front axle of no wheels: the load of a 'wheel' is the axle's, nothing divides by 0
+    _, fsi0, _ = to_vehicle(p, dict(v, **{'axle.front.wheels': 0}))
+    assert fsi0.load == 21e3
+    # the defaults: a 2WD of 10 + 23.5 kN, L 2.4 m, h 0.45 m
+    veh, _, _ = to_vehicle(p, {'vehicle.kind': 'tractor', 'axle.rear.joints': ['r']})
+    assert (veh.wheelbase, veh.hitch_height, veh.front_lead, veh.front.static_load,
+            veh.rear.static_load, veh.front.driven) == (2.4, 0.45, 0.0, 10e3, 23.5e3, False)

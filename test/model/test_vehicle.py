@@ -433,3 +433,173 @@ def test_array_paths_are_the_per_message_path():
             2 * gt(REAR, hp[6] / 2, x), abs=1.5 * err + 1e-6)
         assert st.rear.motion_resistance == pytest.approx(
             2 * mr(REAR, hp[6] / 2, x), abs=1.5 * err + 1e-6)
+
+
+# --------------------------------------------------------------- the load table by hand
+def _wheel(kind='semi_empirical', load_kn=11.75):
+    p = defaults()
+    p['tyre.load_kn'] = load_kn
+    return build_model(p, kind)
+
+
+@pytest.mark.parametrize('kind', ['semi_empirical', 'brixius'])
+def test_load_table_grid_and_interpolation_by_hand(kind):
+    """LoadTable(model, low, high, nodes): the static load is a node, the nodes are span /
+    (nodes - 1) apart and cover [low, high] by less than a step beyond; between nodes the
+    forces are the straight line between the two node models (each solved here with
+    at_load, the interpolation written out); at a node exactly that node's model; outside
+    the table the end node's values, flagged clamped (not at the ends themselves)."""
+    from tire_traction.model.vehicle import LoadTable
+    m = _wheel(kind)
+    ws = m.si.load
+    t = LoadTable(m, 0.4 * ws, 1.9 * ws, nodes=9)
+    step = 1.5 * ws / 8
+    assert t.step == pytest.approx(step, rel=1e-12) and t.static_load == ws
+    assert ws in t.loads and t.loads[t.i0] == ws
+    assert all(b - a == pytest.approx(step, rel=1e-9) for a, b in zip(t.loads, t.loads[1:]))
+    assert t.low <= 0.4 * ws < t.low + step and t.high - step < 1.9 * ws <= t.high
+    assert (t.low, t.high) == (t.loads[0], t.loads[-1])
+    nodes = [m.at_load(w) for w in t.loads]
+    for s in (0.0, 0.08, 0.3, 1.0):
+        for i in range(len(t.loads) - 1):
+            for lam in (0.0, 0.25, 0.5, 0.9):
+                w = t.loads[i] + lam * (t.loads[i + 1] - t.loads[i])
+                g0, m0 = nodes[i].forces_one(s)
+                g1, m1 = nodes[i + 1].forces_one(s)
+                gt_, mr_, cl = t.forces(s, w)
+                assert cl is False
+                assert gt_ == pytest.approx(g0 + lam * (g1 - g0), rel=1e-9, abs=1e-9)
+                assert mr_ == pytest.approx(m0 + lam * (m1 - m0), rel=1e-9, abs=1e-9)
+        assert t.forces(s, ws)[:2] == m.forces_one(s)
+        lo, hi = nodes[0].forces_one(s), nodes[-1].forces_one(s)
+        assert t.forces(s, t.low - 1.0) == (*lo, True)
+        assert t.forces(s, t.high + 1.0) == (*hi, True)
+        assert t.forces(s, t.low)[2] is False and t.forces(s, t.high)[2] is False
+        assert t.forces(s, t.high)[:2] == pytest.approx(hi, rel=1e-12)
+    assert [x.si.load for x in t.models] == list(t.loads)
+    # max_error: the midpoints against full solves, recomputed here
+    e = t.max_error(slips=(0.05, 0.2))
+    ref = {'gross_n': 0.0, 'resistance_n': 0.0, 'net_n': 0.0, 'relative': 0.0}
+    for a, b in zip(t.loads, t.loads[1:]):
+        w = (a + b) / 2
+        mm = m.at_load(w)
+        for s in (0.05, 0.2):
+            g, r, _ = t.forces(s, w)
+            g0, r0 = mm.forces_one(s)
+            ref['gross_n'] = max(ref['gross_n'], abs(g - g0))
+            ref['resistance_n'] = max(ref['resistance_n'], abs(r - r0))
+            ref['net_n'] = max(ref['net_n'], abs((g - r) - (g0 - r0)))
+            ref['relative'] = max(ref['relative'],
+                                  abs((g - r) - (g0 - r0)) / abs(mm.forces_one(1.0)[0]))
+    for k, v in ref.items():
+        assert e[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+    assert (e['nodes'], e['step_n']) == (len(t.loads), t.step)
+    assert t.max_error() == t.max_error()                      # cached, the same
+
+
+def test_load_table_lazy_builds_only_what_it_uses_and_agrees():
+    from tire_traction.model.vehicle import LoadTable
+    m = _wheel('brixius')
+    ws = m.si.load
+    eager = LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=11)
+    lazy = LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=11, lazy=True)
+    assert sum(x is not None for x in lazy._models) == 1         # the static node only
+    for w in (0.62 * ws, 1.31 * ws, 2.0 * ws):
+        assert lazy.forces(0.2, w) == eager.forces(0.2, w)
+    assert 1 < sum(x is not None for x in lazy._models) <= 6
+    assert [x.si.load for x in lazy.models] == [x.si.load for x in eager.models]
+
+
+def test_load_table_one_node_and_a_table_reaching_no_load():
+    from tire_traction.model.vehicle import LoadTable
+    m = _wheel('brixius')
+    ws = m.si.load
+    one = LoadTable(m, ws, ws, nodes=9)                           # nothing to cover
+    assert one.loads == (ws,) and one.step == 1.0
+    assert one.forces(0.1, ws) == (*m.forces_one(0.1), False)
+    assert one.forces(0.1, ws + 5.0) == (*m.forces_one(0.1), True)
+    assert one.forces(0.1, ws - 5.0) == (*m.forces_one(0.1), True)
+    assert LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=1).loads == (ws,)
+    with pytest.raises(ModelError, match='wheel load') as e:
+        LoadTable(m, -0.5 * ws, ws, nodes=9)
+    assert e.value.name == 'vehicle.hitch_height_m'
+
+
+def test_tractor_tables_cover_the_pull_range_and_flag_beyond():
+    """Each axle's table covers the wheel loads of every pull in pull_range times the
+    weight (rear gains, front loses P h / L per axle, over its wheels; the front floored at
+    2 % of its static wheel load); a measured pull beyond the range is evaluated at the
+    table's end and flagged clamped (evaluate_one's last element)."""
+    p, v = params(**{'axle.front.driven': True})
+    tm = build_tractor(p, v, 'brixius')
+    k, w = 0.5 / 2.5, 45e3
+    rear, front = tm.tables['rear'], tm.tables['front']
+    assert rear.low <= (30e3 - 0.5 * w * k) / 2 and rear.high >= (30e3 + 1.0 * w * k) / 2
+    assert rear.low > (30e3 - 0.5 * w * k) / 2 - rear.step
+    assert front.high >= (15e3 + 0.5 * w * k) / 2
+    assert front.low <= max((15e3 - 1.0 * w * k) / 2, 0.02 * 7.5e3)
+    assert front.low > 0
+    assert tm.evaluate_one(0.1, math.nan, 20e3)[10] is False
+    assert tm.evaluate_one(0.1, math.nan, 1.2 * w)[10] is True          # beyond the range
+    assert tm.evaluate_one(0.1, math.nan, -0.6 * w)[10] is True
+    small = build_tractor(p, v, 'brixius', pull_range=(-0.1, 0.2))
+    assert small.tables['rear'].high < rear.high
+    assert small.evaluate_one(0.1, math.nan, 0.5 * w)[10] is True
+    assert tm.nodes == 65 and tm.pull_range == (-0.5, 1.0)
+
+
+def test_vehicle_checks_name_the_parameter():
+    """Vehicle refuses what D497 cannot compute, naming the parameter: wheelbase <= 0 or
+    not finite, hitch height < 0 or not finite, lead <= -1 or not finite, an undriven or
+    wheel-less rear, an axle with wheels but no positive finite load; a front of no wheels
+    may carry nothing (and then weighs nothing and is not driven)."""
+    f, r = Axle(10e3, False, 2), Axle(20e3, True, 2)
+    for kw, name in (({'wheelbase': 0.0}, 'vehicle.wheelbase_m'),
+                     ({'wheelbase': -1.0}, 'vehicle.wheelbase_m'),
+                     ({'wheelbase': math.inf}, 'vehicle.wheelbase_m'),
+                     ({'hitch_height': -0.01}, 'vehicle.hitch_height_m'),
+                     ({'hitch_height': math.nan}, 'vehicle.hitch_height_m'),
+                     ({'front_lead': -1.0}, 'vehicle.front_lead'),
+                     ({'front_lead': math.inf}, 'vehicle.front_lead'),
+                     ({'rear': Axle(20e3, False, 2)}, 'axle.rear.driven'),
+                     ({'rear': Axle(20e3, True, 0)}, 'axle.rear.driven'),
+                     ({'rear': Axle(0.0, True, 2)}, 'axle.rear.static_load_kn'),
+                     ({'front': Axle(math.nan, False, 2)}, 'axle.front.static_load_kn'),
+                     ({'front': Axle(-5.0, True, 2)}, 'axle.front.static_load_kn')):
+        args = dict(wheelbase=2.5, hitch_height=0.5, front_lead=0.0, front=f, rear=r)
+        args.update(kw)
+        with pytest.raises(ModelError) as e:
+            Vehicle(**args)
+        assert e.value.name == name, kw
+    ok = Vehicle(2.5, 0.0, -0.99, f, r)
+    assert ok.transfer_ratio == 0.0 and ok.weight == 30e3
+    none = Vehicle(2.5, 0.5, 0.0, Axle(0.0, True, 0), r)
+    assert none.weight == 20e3 and none.front_driven is False
+    assert none.front.static_wheel_load == 0.0 and r.static_wheel_load == 10e3
+    assert Vehicle(2.5, 0.5, 0.0, Axle(10e3, True, 2), r).front_driven is True
+    assert none.axle('front') is none.front and none.axle('rear') is r
+
+
+def test_with_parameters_is_a_fresh_tractor_of_those_parameters():
+    """A tractor re-parametrised (calibration's path) predicts as one built from scratch with
+    the new parameters, and as the hand computation on the new soil."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': 0.02})
+    tm = build_tractor(p, v, 'brixius')
+    p2 = dict(p, **{'soil.cone_index_kpa': 800.0})
+    fresh = build_tractor(p2, v, 'brixius')
+    again = tm.with_parameters(fresh.si['front'], fresh.si['rear'])
+    assert again.kind == 'brixius' and again.nodes == tm.nodes and again.lazy == tm.lazy
+    for s in (0.05, 0.2, 0.5):
+        assert again.evaluate_one(s)[:9] == pytest.approx(fresh.evaluate_one(s)[:9],
+                                                         rel=1e-12, abs=1e-9)
+    global CI
+    old, CI = CI, 800e3
+    try:
+        exp = hand_point(0.2, lead=0.02)
+    finally:
+        CI = old
+    err = sum(2 * e['net_n'] for e in again.table_error().values())
+    assert abs(again.evaluate_one(0.2)[0] - exp[0]) <= 1.5 * err + 1e-6
+    assert abs(tm.evaluate_one(0.2)[0] - exp[0]) > 100.0          # the soil did change
+    assert repr(tm) == ('TractorModel(brixius: L=2.5 m, h=0.5 m, lead=0.02, front 15 kN x2 '
+                        'driven, rear 30 kN x2 driven)')

@@ -154,8 +154,13 @@ def test_joint_selection_and_reasons(store):
     assert r.velocity == (2.01,) and r.effort is None
     # fewer velocities than names
     short = _rb_joint_state(store, t, ('a', 'b'), (2.0,))
-    with pytest.raises(SignalError, match='velocit'):
+    with pytest.raises(SignalError, match='^JointState has 1 velocity for 2 joints$'):
         make_decoder('wheel', JOINT_STATE, ('b',))(short)
+    with pytest.raises(SignalError, match='^JointState has 1 velocity for 2 joints$'):
+        make_decoder('wheel', JOINT_STATE, ('a', 'b'))(short)
+    none = _rb_joint_state(store, t, ('a', 'b'), ())
+    with pytest.raises(SignalError, match='^JointState has 0 velocities for 2 joints$'):
+        make_decoder('wheel', JOINT_STATE)(none)
 
 
 def test_wheel_groups_mean_agreement_and_power(store):
@@ -285,7 +290,14 @@ def test_decoders_equal_rclpy_deserialize_message():
                     assert (r.stamp_ns, r.names) == exp[:2]
                     assert _same_seq(r.velocity, exp[2]) and _same_seq(r.effort, exp[3])
             fr = JointStateReader(joints)(raw)
-            if fr is not None and fr is not MISSING:
+            # plain little-endian CDR with ASCII names: the struct path must not decline,
+            # and gives the same fields (MISSING where the decoder raises)
+            assert fr is not None, (names, joints)
+            if exp is SignalError:
+                assert fr is MISSING
+            else:
+                assert fr[:2] == exp[:2] and _same_seq(fr[2], exp[2]) \
+                    and _same_seq(fr[3], exp[3])
                 fast += 1
         exp = _expected_js(back, ('rear',))
         if exp is not SignalError:
@@ -314,6 +326,25 @@ def test_decoders_equal_rclpy_deserialize_message():
         assert _same(make_decoder('ground', ODOMETRY)(raw)[1],
                      deserialize_message(raw, Odometry).twist.twist.linear.x)
         assert _same(odometry_speed(raw)[1], od.twist.twist.linear.x)
+        assert odometry_speed(raw)[0] == od.header.stamp.sec * 10**9 + od.header.stamp.nanosec
+        assert header_double(serialize_message(tw))[0] == got[0]
+        # a JointState cut anywhere: the fields deserialize_message gives, or a SignalError
+        # (never another exception: the struct path checks every length it reads)
+        full = serialize_message(js)
+        cut = full[:rng.randrange(0, len(full))]
+        try:
+            ref = deserialize_message(cut, JointState)
+        except Exception:
+            ref = None
+        for joints in ((), ('rear',)):
+            try:
+                got_js = make_decoder('wheel', JOINT_STATE, joints)(cut)
+            except SignalError:
+                continue
+            assert ref is not None, (len(cut), len(full))
+            want = _expected_js(ref, joints)
+            assert want is not SignalError and got_js.stamp_ns == want[0]
+            assert _same_seq(got_js.velocity, want[2]) and _same_seq(got_js.effort, want[3])
         # truncated: the fields deserialize_message gives, or a SignalError
         for typ, sig, mt, m in ((TwistStamped, 'ground', TWIST_STAMPED, tw),
                                 (WrenchStamped, 'force', WRENCH_STAMPED, wr),
@@ -370,3 +401,56 @@ def test_stamped_packer_reads_back_with_rosbags(store, frame):
     assert w.header.stamp.nanosec == t % 10**9
     with pytest.raises(ValueError):
         stamped_packer(frame, 3, 4)
+
+
+def test_wheel_groups_and_readings_by_hand(store):
+    """WheelGroups.split against the rules written out: a TwistStamped wheel speed is
+    omega r (omega = v / r, no power, its own stamp); one selected joint's power is T omega;
+    no joint selected: speeds exactly 1 % apart still agree, more do not; one group unless
+    several are given; a reading is angular unless said otherwise."""
+    from tire_traction.signals import WheelReading
+    t = 1_700_000_000_123_456_789
+    w = make_decoder('wheel', TWIST_STAMPED)(_rb_twist(store, t, 1.58, 'radar'))
+    assert (w.stamp_ns, w.names, w.velocity, w.effort, w.linear) == (t, (), (1.58,), None,
+                                                                     True)
+    (om, pw), = WheelGroups(rolling_radius=0.5).split(w)
+    assert om == 1.58 / 0.5 and math.isnan(pw)
+    one = make_decoder('wheel', JOINT_STATE, ('r',))(
+        _rb_joint_state(store, t, ('l', 'r'), (2.0, 2.5), (300.0, 400.0)))
+    assert WheelGroups((('r',),)).split(one) == ((2.5, 400.0 * 2.5),)
+    assert WheelReading(t, ('a',), (2.0,), (10.0,)).linear is False
+    assert WheelGroups().split(WheelReading(t, ('a',), (2.0,), (10.0,))) == ((2.0, 20.0),)
+    # exactly 1 % apart (100 - 99 == 0.01 * 100 in floats): they agree; a bit more: refused
+    edge = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
+                                                              (99.0, 100.0)))
+    (om, pw), = WheelGroups().split(edge)
+    assert om == 99.5 and math.isnan(pw)
+    apart = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
+                                                               (98.99, 100.0)))
+    with pytest.raises(SignalError, match='differ by more than 1%'):
+        WheelGroups().split(apart)
+    assert [WheelGroups(g).n_groups for g in ((), (('a',),), (('a',), ('b', 'c')))] == [1, 1, 2]
+
+
+def test_library_path_joint_state_reasons(store):
+    """The library fallback (non-ASCII names: the struct path declines) gives the same
+    answers and reasons as the fast path: the selected joints in the order asked, their
+    effort; one missing joint or several (plural), a JointState without joints."""
+    t = 5 * 10**9 + 7
+    buf = _rb_joint_state(store, t, ('höger', 'vänster'), (2.0, 2.5), (30.0, 40.0))
+    assert JointStateReader(('vänster',))(buf) is None                  # declined
+    r = make_decoder('wheel', JOINT_STATE, ('vänster', 'höger'))(buf)
+    assert (r.stamp_ns, r.names, r.velocity, r.effort) == (t, ('vänster', 'höger'),
+                                                           (2.5, 2.0), (40.0, 30.0))
+    r = make_decoder('wheel', JOINT_STATE)(buf)                          # every joint
+    assert (r.names, r.velocity, r.effort) == (('höger', 'vänster'), (2.0, 2.5), (30.0, 40.0))
+    with pytest.raises(SignalError) as e:
+        make_decoder('wheel', JOINT_STATE, ('x', 'y'))(buf)
+    assert str(e.value).startswith("joints 'x', 'y' not in the JointState (its joints: "
+                                   "höger, vänster)")
+    with pytest.raises(SignalError) as e:
+        make_decoder('wheel', JOINT_STATE, ('x', 'höger'))(buf)
+    assert str(e.value).startswith("joint 'x' not in the JointState")
+    empty = _rb_joint_state(store, t, (), ())
+    with pytest.raises(SignalError, match='JointState with no joint'):
+        make_decoder('wheel', JOINT_STATE)(empty)

@@ -193,7 +193,7 @@ class LoadTable:
             self.i0, n = 0, 1
         else:
             self.step = span / (nodes - 1)
-            self.i0 = int(math.floor((ws - low) / self.step + 1e-9))
+            self.i0 = int(math.ceil((ws - low) / self.step - 1e-9))     # covers ``low``
             n = self.i0 + int(math.ceil((high - ws) / self.step - 1e-9)) + 1
         self._inv = 1.0 / self.step
         self.loads = tuple(ws + (i - self.i0) * self.step for i in range(n))
