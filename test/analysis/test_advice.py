@@ -232,3 +232,21 @@ def test_advisor_fold_by_hand():
     assert math.isnan(adv.slip)
     a = adv.fold(1.0, 1, 0.05, 1, 1, o, m)          # after a reset: no history at all
     assert a.slip == 0.05
+
+
+def test_optimum_refusals_say_why_and_are_not_at_a_bound():
+    """No optimum: found False, at_bound False, NaN, and the reason in words (an efficiency
+    that raises, one that is not finite, no pull in the range -- with the range in %)."""
+    class Raises:
+        def efficiency(self, s):
+            raise ZeroDivisionError("division by zero")
+    o = optimal_slip(Raises())
+    assert (o.found, o.at_bound) == (False, False) and math.isnan(o.slip)
+    assert o.reason == "efficiency failed: division by zero"
+    o = optimal_slip(_Curve(lambda s: np.zeros_like(s)), hi=0.5)
+    assert (o.found, o.at_bound, o.reason) == (False, False, "no net pull at any slip up to "
+                                               "50 %")
+    o = optimal_slip(_Curve(lambda s: np.where(s > 0.3, np.inf, s)))
+    assert (o.found, o.at_bound) == (False, False)
+    assert o.reason == "the model's tractive efficiency is not finite over 0..0.6"
+    assert optimal_slip(_Closed(0.1)).reason == ""

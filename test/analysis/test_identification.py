@@ -461,3 +461,60 @@ def test_feed_codes_are_the_segmenters():
     ident.wheel(6, 2.0, 10.0)               # power 10 W at 2 rad/s: torque 5 N m
     sig, t, v = (list(a) for a in (ident._sig, ident._t, ident._v))
     assert sig == [0, 2, 3] and t == [5, 6, 6] and v == [1.0, 2.0, 5.0]
+
+
+def test_studentised_residuals_of_a_straight_line_by_hand():
+    """The outlier screen's statistic for a straight-line fit (J = [1, x]): the leverage is
+    the textbook h_i = 1/n + (x_i - mean)^2 / Sxx, sigma = max(1, 1.4826 median |r / u|),
+    t_i = r_i / (sigma u_i sqrt(1 - h_i)); the screen's cap is a fifth of the passes."""
+    from tire_traction.analysis.identification import MAX_OUTLIER_FRACTION, _studentised
+    x = np.array([0.05, 0.08, 0.12, 0.2, 0.31, 0.45])
+    J = np.column_stack([np.ones_like(x), x])
+    r = np.array([1.5, -0.7, 3.2, -2.9, 0.4, 6.0])
+    h = 1 / x.size + (x - x.mean()) ** 2 / np.sum((x - x.mean()) ** 2)
+    sigma = max(1.0, 1.4826 * np.median(np.abs(r)))
+    assert np.allclose(_studentised(J, r), r / (sigma * np.sqrt(1 - h)), rtol=1e-12)
+    u = np.array([1.0, 2.0, 1.0, 0.5, 1.0, 3.0])
+    sigma_u = max(1.0, 1.4826 * np.median(np.abs(r / u)))
+    assert np.allclose(_studentised(J, r, u), r / (sigma_u * u * np.sqrt(1 - h)), rtol=1e-12)
+    small = r * 1e-3                                       # sigma never below 1
+    assert np.allclose(_studentised(J, small), small / np.sqrt(1 - h), rtol=1e-12)
+    assert MAX_OUTLIER_FRACTION == 0.2
+
+
+def test_diagnostic_words_and_values_by_hand():
+    """The ``soil identification`` status from an Estimate written here: determined (OK,
+    'identified from N pass(es)', applied or not), undetermined while waiting (OK) or not
+    (WARN, the reason), and the exact key/value list."""
+    from tire_traction.analysis.advice import SlipOptimum
+    from tire_traction.analysis.identification import Estimate, ParameterEstimate
+    pe = {"soil.cohesion_kpa": ParameterEstimate("soil.cohesion_kpa", 18.234, (7.1, 29.37),
+                                                 True, 4.0, 5.6),
+          "soil.shear_modulus_m": ParameterEstimate("soil.shear_modulus_m", 0.04153,
+                                                    (0.0217, 0.0613), True, 0.0254, 0.01)}
+    est = Estimate(pe, True, False, 8, 9, 10, (3,), "", False, (), 600.0, 7.5, 6, 1.25,
+                   SlipOptimum(0.1234, 0.6789))
+    level, msg, vals = est.diagnostic()
+    assert level == 0
+    assert msg == ("identified from 8 pass(es), not applied (identify.apply is false): "
+                   "soil.cohesion_kpa 18.23 [7.1, 29.37] kPa, soil.shear_modulus_m 0.04153 "
+                   "[0.0217, 0.0613] m")
+    assert vals == [("soil.cohesion_kpa", "18.234"), ("soil.cohesion_kpa.ci95_low", "7.1"),
+                    ("soil.cohesion_kpa.ci95_high", "29.37"),
+                    ("soil.cohesion_kpa.determined", "true"),
+                    ("soil.shear_modulus_m", "0.04153"),
+                    ("soil.shear_modulus_m.ci95_low", "0.0217"),
+                    ("soil.shear_modulus_m.ci95_high", "0.0613"),
+                    ("soil.shear_modulus_m.determined", "true"),
+                    ("determined", "true"), ("applied", "false"), ("passes_used", "8"),
+                    ("passes_in_window", "9"), ("passes_seen", "10"),
+                    ("rejected_passes", "3"), ("chi2", "7.5"), ("dof", "6"), ("reason", ""),
+                    ("optimal_slip", "0.1234"), ("optimal_efficiency", "0.6789")]
+    applied = Estimate(pe, True, True, 8, 9, 10)
+    assert applied.diagnostic()[1].startswith("identified from 8 pass(es), applied: ")
+    wait = Estimate(pe, False, False, 0, 2, 2, reason="2 pass(es) in the window", waiting=True)
+    assert wait.diagnostic()[:2] == (0, "undetermined, using the configured values: "
+                                        "2 pass(es) in the window")
+    bad = Estimate(pe, False, False, 5, 5, 5, reason="collinear", waiting=False)
+    assert bad.diagnostic()[:2] == (1, "undetermined, using the configured values: collinear")
+    assert "optimal_slip" not in dict(bad.diagnostic()[2])

@@ -354,3 +354,35 @@ def test_defaults_are_the_documented_ones_and_the_thread_keeps_them(tmp_path):
         assert _meta(w.path)['message_count'] == 0
         t[0] = 101.0
         assert _wait(lambda: _meta(w.path)['message_count'] == 1)     # rewritten at 1 s
+
+
+def test_byte_bound_is_on_what_is_queued_not_on_what_was_written(tmp_path):
+    """max_pending_bytes bounds the bytes waiting for the thread: a writer drained between
+    bursts accepts many times its byte bound in all (none dropped); a burst the thread cannot
+    drain is cut at the bound (the records of ~len(msg) bytes that fit), the rest dropped."""
+    m = _msg(1)
+    w = BagWriter(tmp_path, max_pending_bytes=20 * len(m), full_wait_s=0.02)
+    with w:
+        ch = w.add_topic('/f', WT)
+        for burst in range(10):
+            assert all(w.write(ch, _msg(i), burst * 100 + i) for i in range(10))
+            w.flush()                                   # drained: nothing is queued
+        assert w.dropped == 0 and w.message_count == 100
+        with w._lock:                                   # the thread cannot drain now
+            ok = [w.write(ch, _msg(i), 10_000 + i) for i in range(40)]
+        assert 15 <= ok.count(True) <= 20 and w.dropped == 40 - ok.count(True)
+    assert len(_read_all(w.path)[0]) == 100 + ok.count(True)
+
+
+def test_topics_alone_reach_the_file_at_the_first_flush(tmp_path):
+    """A topic registered and nothing written yet: its schema and channel go to the file at
+    the next flush (a log killed before the first message still names its topics); the poll
+    is a quarter of a short flush period."""
+    t = [0.0]
+    w = BagWriter(tmp_path, clock=lambda: t[0], flush_period_s=0.02)
+    assert w._poll_s == 0.005
+    with w:
+        size = os.path.getsize(w.mcap_path)
+        w.add_topic('/f', WT)
+        t[0] = 0.02
+        assert _wait(lambda: os.path.getsize(w.mcap_path) > size)
