@@ -386,3 +386,38 @@ def test_topics_alone_reach_the_file_at_the_first_flush(tmp_path):
         w.add_topic('/f', WT)
         t[0] = 0.02
         assert _wait(lambda: os.path.getsize(w.mcap_path) > size)
+
+
+def test_run_names_qos_entries_and_the_file_layer_by_hand(tmp_path):
+    """new_run_dir: prefix_YYYYmmdd-HHMMSS, then _1, _2 for the same second (never reused);
+    qos_profile_dicts: rosbag2's layout, a finite duration as sec / nsec and rclpy's
+    'infinite' (2^63 - 1 ns) and 0 as rosbag2's infinite; encoder 'fast' is the struct
+    layer (RecordWriter), 'mcap' the library's; pending counts what the thread has not
+    taken, 0 once closed."""
+    import datetime as dt
+
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile
+    from tire_traction.bagio.mcap_records import LibraryWriter, RecordWriter
+    from tire_traction.bagio.writer import qos_profile_dicts
+    when = dt.datetime(2026, 12, 18, 13, 4, 5)
+    names = [Path(new_run_dir(str(tmp_path), 'run', when)).name for _ in range(3)]
+    assert names == ['run_20261218-130405', 'run_20261218-130405_1', 'run_20261218-130405_2']
+    q = QoSProfile(depth=7)
+    q.deadline = Duration(seconds=3, nanoseconds=250)
+    q.lifespan = Duration(nanoseconds=2 ** 63 - 1)
+    (d,) = qos_profile_dicts(q)
+    assert d['depth'] == 7 and d['deadline'] == {'sec': 3, 'nsec': 250}
+    assert d['lifespan'] == {'sec': 2147483647, 'nsec': 4294967295}
+    assert d['liveliness_lease_duration'] == {'sec': 2147483647, 'nsec': 4294967295}
+    assert qos_profile_dicts(None) == []
+    for enc, layer in (('fast', RecordWriter), ('mcap', LibraryWriter)):
+        w = BagWriter(tmp_path / enc, encoder=enc)
+        with w:
+            assert type(w._writer) is layer
+            ch = w.add_topic('/f', WT)
+            with w._lock:                        # the thread cannot take them meanwhile
+                for i in range(3):
+                    w.write(ch, _msg(i), i)
+                assert w.pending == 3
+        assert w.pending == 0 and len(_read_all(w.path)[0]) == 3
