@@ -186,7 +186,10 @@ def test_burst_three_topics_1khz_bounded(ros_env, tmp_path):
     if bench not in sys.path:
         sys.path.insert(0, bench)
     soak = pytest.importorskip('soak')
-    r = soak.run_soak(seconds=3.0, rate_hz=1000.0, log_dir=tmp_path)
+    # the input depth at Fast DDS's cap (5000, run_soak's default is 1000): a reliable
+    # KEEP_LAST reader that falls further behind loses the oldest (a loaded machine, the
+    # suite's other worker on the other core); the bound tested is the node's, not DDS's
+    r = soak.run_soak(seconds=3.0, rate_hz=1000.0, log_dir=tmp_path, depth=5000)
     assert 'sent' in r, r
     assert r['sent'] >= 3 * 2000, r                      # the source really ran near 1 kHz
     assert r['sent'] == r['received'] == r['logged'], r  # every message received is logged
