@@ -64,7 +64,8 @@ setup(
         'pyproj',
     ],
     # jsonschema: only tire_traction.schemas.validate / errors need it (the tests do)
-    extras_require={'test': ['pytest', 'pytest-xdist', 'hypothesis', 'jsonschema>=4.18', 'referencing'],
+    extras_require={'test': ['pytest', 'pytest-xdist', 'hypothesis', 'jsonschema>=4.18',
+                             'referencing'],
                     'schemas': ['jsonschema>=4.18', 'referencing'],
                     # tire-traction season --scheduler (docs/season.md); make test installs it
                     'season': ['dask==2026.8.0', 'distributed==2026.8.0']},
