@@ -446,3 +446,28 @@ def test_estimate_success_output_complete_and_json_free_of_temporaries(bags, tmp
     j = tmp_path / 's.json'
     assert replay.main([str(out), '--json', str(j), '--quiet']) == 0
     assert json.loads(j.read_text())['bag']['path'] == str(out)
+
+
+def test_a_signal_whose_exception_was_lost_still_stops_the_commit(tmp_path, capsys):
+    """A signal handler's exception can be lost (CPython swallows one raised while it
+    compiles a module): the signal is remembered, commit refuses, the command exits 143."""
+    from tire_traction.cli import common
+    o = tmp_path / 'o.json'
+    o.write_text('old')
+
+    @common.command('tire-traction x')
+    def main(argv=None):
+        outs = common.Outputs(True)
+        outs.file('--json', o)
+        outs.prepare()
+        with outs:
+            outs.write_text('--json', 'new')
+            common._received.append(signal.SIGTERM)      # received; its exception lost
+            outs.commit()
+        return 0
+
+    assert main([]) == 143
+    assert capsys.readouterr().err.strip() == \
+        'tire-traction x: interrupted (SIGTERM): nothing written (earlier outputs kept)'
+    assert o.read_text() == 'old' and leftovers(tmp_path) == []
+    assert signal.getsignal(signal.SIGTERM) is not common._raise_interrupted   # restored
