@@ -321,19 +321,29 @@ def test_killed_worker_fails_its_bag_alone_and_interrupted_season_resumes(bags, 
                      for f in (out / 'cache').glob('*.json')}
     assert len(cached_before) >= 2 and not _children(p.pid)
 
-    # 2. the same command: the worker on the stuck bag is killed with SIGKILL
-    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+    # 2. the same command and a second stuck bag: both workers stuck, the one on the first
+    # is killed with SIGKILL; a new worker scores the remaining bags while the other worker
+    # is still stuck (released only once every bag is cached)
+    fifo2 = stuck / 'stuck2.db3'
+    os.mkfifo(fifo2)
+    p = subprocess.Popen(cmd[:5] + [str(fifo2)] + cmd[5:], env=ENV, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    fds = []
     try:
-        fd = _open_writer(fifo)
+        fds.append(_open_writer(fifo))
+        fds.append(_open_writer(fifo2))
         victim = _until(lambda: _holder(p.pid, fifo), 30, 'the worker holding the FIFO')
         os.kill(victim, signal.SIGKILL)
+        _until(lambda: len(list((out / 'cache').glob('*.json'))) >= 4, 120,
+               'the other bags scored by the new worker')
+        os.close(fds.pop())             # the second stuck bag: end of file, not a bag
         _, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:
             p.kill()
             p.wait(10)
-        os.close(fd)
+        for fd in fds:
+            os.close(fd)
     assert p.returncode == 1, err
     doc = _doc(out)
     runs = {r['bag']: r for r in doc['runs']}
@@ -341,7 +351,10 @@ def test_killed_worker_fails_its_bag_alone_and_interrupted_season_resumes(bags, 
     assert dead['status'] == 'failed'
     assert 'worker process died (SIGKILL) while scoring it' in dead['error']
     assert f"failed: {dead['error']}" in err
-    others = [r for b, r in runs.items() if b != str(fifo)]
+    assert runs[str(fifo2)]['status'] == 'failed'
+    # the worker's death is not the bag's fault: not cached (the next call tries again)
+    assert not [f for f in (out / 'cache').glob('*.json') if f'{fifo}:' in f.read_text()]
+    others = [r for b, r in runs.items() if b not in (str(fifo), str(fifo2))]
     assert len(others) == 4 and all(r['status'] == 'ok' for r in others)
     assert {r['bag'] for r in others if r['cached']} == cached_before
 
