@@ -232,6 +232,20 @@ def test_advisor_fold_by_hand():
     assert math.isnan(adv.slip)
     a = adv.fold(1.0, 1, 0.05, 1, 1, o, m)          # after a reset: no history at all
     assert a.slip == 0.05
+    adv.add_slip(0.2)
+    adv.add_force(3000.0)
+    adv.reset()                                     # the period's counters go too
+    adv.add_slip(0.1)
+    adv.add_force(3000.0)
+    assert adv.report(9.0, o, m).slip == 0.1
+    a = adv.fold(10.0, 4, 0.4, 4, 0, o, m)          # not working: the period's mean quoted
+    assert a.slip == pytest.approx(0.1, rel=1e-15)
+
+    class Raises(_Closed):
+        def predict_one(self, s):
+            raise ZeroDivisionError
+    a = SlipAdvisor().fold(1.0, 1, 0.12, 1, 1, o, Raises(0.15))    # no TE: still advised
+    assert a.slip == 0.12 and math.isnan(a.efficiency) and a.level == LEVEL_OK
 
 
 def test_optimum_refusals_say_why_and_are_not_at_a_bound():

@@ -243,6 +243,8 @@ def test_no_transfer_and_undriven_front_without_wheels():
     p, v = params(**{'axle.front.wheels': 0})
     st = build_tractor(p, v).solve(0.2)
     assert st.front.net_traction == 0.0 and math.isnan(st.front_slip)
+    assert (st.front.gross_traction, st.front.motion_resistance, st.front.load,
+            st.front.wheel_load, st.front.wheels) == (0.0, 0.0, 0.0, 0.0, 0)
 
 
 def test_vehicle_checks():
@@ -365,6 +367,13 @@ def test_evaluate_one_is_the_hand_computation_mfwd(lead):
         assert st.tractive_efficiency == pytest.approx(exp[1], rel=1e-9, abs=1e-12)
         assert st.rear.net_traction == pytest.approx(exp[5], abs=1e-6)
         assert st.front.net_traction == pytest.approx(exp[3], abs=1e-6)
+        sfe = st.front_slip
+        assert st.front.gross_traction == pytest.approx(
+            2 * gt(FRONT, exp[4] / 2, sfe), abs=1e-6)
+        assert st.rear.gross_traction == pytest.approx(
+            2 * gt(REAR, exp[6] / 2, st.slip), abs=1e-6)
+        # the transfer the loads were computed with: the given pull, else the fixed point's
+        assert st.transfer_pull == pytest.approx(exp[0] if pull is None else pull, abs=1e-5)
 
 
 def test_evaluate_one_is_the_hand_computation_2wd():
@@ -520,6 +529,9 @@ def test_load_table_one_node_and_a_table_reaching_no_load():
     assert one.forces(0.1, ws + 5.0) == (*m.forces_one(0.1), True)
     assert one.forces(0.1, ws - 5.0) == (*m.forces_one(0.1), True)
     assert LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=1).loads == (ws,)
+    e = one.max_error()                                           # no interval: no error
+    assert (e['gross_n'], e['resistance_n'], e['net_n'], e['relative'], e['nodes'],
+            e['step_n']) == (0.0, 0.0, 0.0, 0.0, 1, 0.0)
     with pytest.raises(ModelError, match='wheel load') as e:
         LoadTable(m, -0.5 * ws, ws, nodes=9)
     assert e.value.name == 'vehicle.hitch_height_m'
@@ -603,3 +615,20 @@ def test_with_parameters_is_a_fresh_tractor_of_those_parameters():
     assert abs(tm.evaluate_one(0.2)[0] - exp[0]) > 100.0          # the soil did change
     assert repr(tm) == ('TractorModel(brixius: L=2.5 m, h=0.5 m, lead=0.02, front 15 kN x2 '
                         'driven, rear 30 kN x2 driven)')
+
+
+def test_tractive_efficiency_of_a_pull_just_above_zero():
+    """TE is 0 only where the pull is not positive: at the slip where the predicted pull
+    crosses zero (bisection), a pull of a fraction of a newton has its TE P / (n GT / (1 - s)),
+    tiny but positive, as the hand rule."""
+    p, v = params()
+    tm = build_tractor(p, v, 'brixius')
+    lo, hi = 0.0, 0.2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if tm.evaluate_one(mid)[0] > 0.0 else (mid, hi)
+    r = tm.evaluate_one(hi)
+    assert 0.0 < r[0] < 1.0 and r[1] > 0.0
+    gr = (r[5] / 2) + mr(REAR, r[6] / 2, hi)           # a rear wheel's GT at its load
+    assert r[1] == pytest.approx((1 - hi) * r[0] / (2 * gr), rel=1e-3)
+    assert tm.evaluate_one(lo)[1] == 0.0 and tm.evaluate_one(lo)[0] <= 0.0
