@@ -264,3 +264,9 @@ def test_optimum_refusals_say_why_and_are_not_at_a_bound():
     assert (o.found, o.at_bound) == (False, False)
     assert o.reason == "the model's tractive efficiency is not finite over 0..0.6"
     assert optimal_slip(_Closed(0.1)).reason == ""
+
+
+def test_percentages_in_the_words():
+    """Slips in the words are whole percent of the 0-1 ratio (0.99 -> 99 %, 0.125 -> 12 %)."""
+    a = advise(0.99, SlipOptimum(0.125, 0.7))
+    assert a.message.startswith("slip 99 %, best 12 % on this soil: reduce draft")
