@@ -229,6 +229,8 @@ def test_usage_errors_exit_2(bags, tmp_path, capsys):
         ([bags / 'bags', '--jobs', '0'], '--jobs'),
         ([bags / 'bags', '--out', Path(MFWD)], 'not a directory'),
         ([bags / 'bags', '--out', ROOT / 'docs'], 'not a season directory'),
+        ([bags / 'bags', '--out', bags / 'bags' / 'north' / 'u650_day1' / 'o'],
+         'inside the input bag'),
         ([bags / 'bags', '--params', tmp_path / 'missing.yaml'], '--params'),
         ([bags / 'bags', '--tractor-params', 'mfwd'], 'NAME=FILE'),
         ([bags / 'bags', '--models', 'bogus'], 'bogus'),
@@ -240,6 +242,7 @@ def test_usage_errors_exit_2(bags, tmp_path, capsys):
     for args, words in cases:
         capsys.readouterr()
         assert _season(args) == 2, args
+        assert not (bags / 'bags' / 'north' / 'u650_day1' / 'o').exists()
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and 'tire-traction season: error:' in err[0] and words in err[0], \
             (args, err)

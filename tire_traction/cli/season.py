@@ -14,8 +14,8 @@ import json
 import sys
 from pathlib import Path
 
-from .common import (add_run_arguments, error, given, jsonable, load_model_params,
-                     segmentation_config, strip_ros_args, warn)
+from .common import (Outputs, OutputError, add_run_arguments, error, given, jsonable,
+                     load_model_params, segmentation_config, strip_ros_args, warn)
 
 __all__ = ["main"]
 
@@ -98,11 +98,8 @@ def main(argv=None) -> int:
     from tire_traction.analysis.runscore import parse_models, tractor_setup
     from tire_traction.errors import AnalysisError, ModelError, ParameterError
     from tire_traction.model import MODEL_KINDS
-    from tire_traction.season import (BagTask, ResultCache, cache_key, discover,
-                                      season_document, write_csv)
-    from tire_traction.season.cache import write_atomic
-    from tire_traction.season.engine import (SchedulerError, default_jobs, open_client,
-                                             run_season)
+    from tire_traction.season import BagTask, ResultCache, cache_key, discover
+    from tire_traction.season.engine import SchedulerError, default_jobs, open_client
     from tire_traction.season.work import file_digest
 
     jobs = default_jobs() if args.jobs is None else args.jobs
@@ -151,6 +148,12 @@ def main(argv=None) -> int:
         return error(PROG, f"no bag (rosbag2 directory, .mcap or .db3) under "
                            f"{', '.join(args.paths)}")
 
+    ro = out.resolve()
+    for e in entries:               # checked before DIR is created: no input is touched
+        b = Path(e.path)
+        if ro == b or b in ro.parents:
+            return error(PROG, f"--out {out} is inside the input bag {e.path}: outputs go "
+                               "elsewhere")
     options = {k: getattr(args, k) for k in _RUN_OPTIONS}
     gvn = tuple(o for o in ("--joint", "--rolling-radius") if given(argv, o))
     cache = ResultCache(out)
@@ -180,6 +183,38 @@ def main(argv=None) -> int:
         except SchedulerError as exc:
             return error(PROG, exc)
     out.mkdir(parents=True, exist_ok=True)
+    # the three files by the commands' output rule (cli.common.Outputs): none may be a bag
+    # or a params file of the call, each written under a temporary name, moved at the end
+    outs = Outputs(True, {**{f"bag {e.path}": e.path for e in entries},
+                          **{("--params" if n is None else f"--tractor-params {n}"): f
+                             for n, f in files.items()}})
+    for name in ("season.json", "season.csv", "report.html"):
+        outs.file(name, out / name)
+    try:
+        outs.prepare()
+    except OutputError as exc:
+        outs.discard()
+        return error(PROG, exc)
+    try:
+        return _score_and_write(args, out, outs, entries, runs, todo, keys, cache, client,
+                                jobs, meta={
+                                    "generated_by": {"package": "tire_traction",
+                                                     "version": __version__},
+                                    "paths": list(args.paths), "out": str(out),
+                                    "params": args.params, "tractor_params": tractor_params,
+                                    "models": kinds, "calibrate": calibrate,
+                                    "options": jsonable(options), "jobs": jobs,
+                                    "scheduler": args.scheduler})
+    finally:
+        outs.discard()
+
+
+def _score_and_write(args, out, outs, entries, runs, todo, keys, cache, client, jobs,
+                     meta) -> int:
+    from tire_traction.season import season_document
+    from tire_traction.season.engine import run_season
+    from tire_traction.season.report import render_report
+    from tire_traction.season.summary import csv_text
     from tqdm import tqdm
     bar = tqdm(total=len(entries), initial=len(entries) - len(todo), unit="bag",
                desc="season", file=sys.stderr, dynamic_ncols=True)
@@ -204,15 +239,14 @@ def main(argv=None) -> int:
             client.close(timeout=args.scheduler_timeout)
     bar.close()
 
-    meta = {"generated_by": {"package": "tire_traction", "version": __version__},
-            "paths": list(args.paths), "out": str(out), "params": args.params,
-            "tractor_params": tractor_params, "models": kinds, "calibrate": calibrate,
-            "options": jsonable(options), "jobs": jobs, "scheduler": args.scheduler}
     doc = season_document(runs, meta)
-    write_atomic(out / "season.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
-    write_csv(out / "season.csv", doc)
-    from tire_traction.season.report import write_report
-    write_report(out / "report.html", doc, args.report_plots)
+    try:
+        outs.write_text("season.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
+        outs.write_text("season.csv", csv_text(doc))
+        outs.write_text("report.html", render_report(doc, args.report_plots))
+        outs.commit()
+    except OutputError as exc:
+        return error(PROG, exc)
     failed = [r for r in runs if r["status"] != "ok"]
     for r in runs:
         for w in r.get("warnings") or ():
