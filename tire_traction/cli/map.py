@@ -7,24 +7,34 @@ Writes ``DIR/map.geojson`` (RFC 7946), ``DIR/map.png`` and ``DIR/map.mcap`` (Fox
 node params file), the flags overriding them.  Exit 0 when the map was written (also when
 every cell stays undetermined: it says so); 2 for bad input (no position topic -- the bags'
 topics are named --, a position that never has a fix, a missing input topic, bad
-parameters, an output that exists without ``--force``).
+parameters, an output that exists without ``--force``, an output that is an input or a
+symbolic link, a ``--cell-m`` outside [0.5, 10000] m).  The three files are one call's
+outputs (:class:`~tire_traction.cli.common.Outputs`): checked and given temporary names
+before anything is computed, moved into place together at the end; SIGINT / SIGTERM leave
+what was there (exit 130 / 143).
 """
 from __future__ import annotations
 
-import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from .common import error, load_node_params, strip_ros_args, warn
+from .common import (ArgumentParser, Number, OutputError, Outputs, add_number, command, error,
+                     load_node_params, strip_ros_args, warn)
+from ..field.render import OUTPUT_NAMES, write_files
 
 __all__ = ["main"]
 
 PROG = "tire-traction map"
+#: ``--cell-m`` [m]: from half a metre (about a tyre's contact length and the accuracy of a
+#: good GNSS fix; smaller cells hold less than one footprint) to 10 km (larger than any
+#: field; a cell must stay small against its UTM zone, 6 degrees ~ 670 km wide)
+CELL_M = Number(float, 0.5, 10000.0, unit="[m]")
 
 
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog=PROG,
         description="Map a field from runs with GNSS position: per square cell the samples, "
                     "mean slip, measured and predicted net traction, their residual, the "
@@ -35,8 +45,8 @@ def _parser():
     ap.add_argument("--params", metavar="FILE",
                     help="ROS 2 params YAML of the node (topics, position_topic, "
                          "map.parameters, the model)")
-    ap.add_argument("--cell-m", type=float, default=25.0, metavar="M",
-                    help="cell size [m] (default 25)")
+    add_number(ap, "--cell-m", type=CELL_M, default=25.0, metavar="M",
+               help="cell size [m] (default 25)")
     ap.add_argument("--out", metavar="DIR",
                     help="output directory (default ./<first bag name>_map)")
     ap.add_argument("--namespace", default="", metavar="NS",
@@ -52,17 +62,53 @@ def _parser():
     return ap
 
 
+def _outputs(args, out: Path) -> Outputs:
+    """The three files as one call's outputs (inputs: every BAG and --params), checked.  A
+    DIR that does not exist is a fresh directory: created at reserving, removed again unless
+    the call ends normally."""
+    if os.path.islink(out):
+        raise OutputError(f"--out {out} is a symbolic link (to {os.readlink(out)}): give the "
+                          "real directory")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out} is a file, not a directory")
+    inputs = {"BAG" if i == 0 else f"BAG #{i + 1}": b for i, b in enumerate(args.bags)}
+    inputs["--params"] = args.params
+    outs = Outputs(args.force, inputs)
+    if out.is_dir():
+        for name in OUTPUT_NAMES:
+            outs.file(f"--out ({name})", out / name)
+    else:
+        outs.directory("--out", out, fresh=True)
+    outs.check()
+    return outs
+
+
+def _write(fmap, outs: Outputs) -> None:
+    """Each file to its temporary name (in the fresh directory: to its place there)."""
+    for name in OUTPUT_NAMES:
+        opt = "--out" if "--out" in outs else f"--out ({name})"
+        with outs.writing(opt) as p:
+            write_files(fmap, {name: os.path.join(p, name) if opt == "--out" else p})
+
+
+@command(PROG)
 def main(argv=None) -> int:
     argv = strip_ros_args(list(sys.argv[1:] if argv is None else argv))
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
+    out = Path(args.out or f"{Path(args.bags[0]).resolve().name}_map")
+    outs = _outputs(args, out)
+    with outs:
+        return _run(args, out, outs)
+
+
+def _run(args, out: Path, outs: Outputs) -> int:
     from ..bagio import BagError
     from ..errors import ConfigurationError, FieldError, ParameterError
     from ..field import build_field_map, map_parameters
 
-    out = Path(args.out or f"{Path(args.bags[0]).resolve().name}_map")
     try:
         params = load_node_params(args.params, {
             k: getattr(args, k) for k in ("wheel_speed_topic", "ground_speed_topic",
@@ -71,22 +117,20 @@ def main(argv=None) -> int:
         map_parameters(params)
     except (ParameterError, OSError) as exc:
         return error(PROG, f"parameters: {exc}")
-    if not args.force:
-        there = [str(out / n) for n in ("map.geojson", "map.png", "map.mcap")
-                 if (out / n).exists()]
-        if there:
-            return error(PROG, f"{', '.join(there)} exist (use --force to replace)")
+    outs.reserve()
     t0 = time.perf_counter()
     try:
         fmap = build_field_map(args.bags, params, args.cell_m, progress=sys.stderr.isatty(),
                                namespace=args.namespace)
-        paths = fmap.write(out, force=args.force)
     except (FieldError, BagError) as exc:
         return error(PROG, exc, getattr(exc, "warnings", ()))
     except (ConfigurationError, ParameterError) as exc:
         return error(PROG, f"parameters: {exc}")
     except OSError as exc:
         return error(PROG, str(exc))
+    _write(fmap, outs)
+    outs.commit()
+    paths = [str(out / name) for name in OUTPUT_NAMES]
     dt = time.perf_counter() - t0
     for w in fmap.warnings:
         warn(PROG, w)

@@ -2,8 +2,12 @@
 ``map.png`` (cells coloured by the first map parameter, the track, a scale bar, a colour
 bar) and ``map.mcap`` (two ``foxglove.GeoJSON`` channels, JSON encoding with a jsonschema
 schema: ``/field_map`` the cells, ``/field_track`` the track; Foxglove's Map panel shows
-both).  Each file goes to a temporary name in the output directory first and is moved into
-place when complete; nothing existing is replaced without ``force``."""
+both).
+
+:func:`write_files` writes the three files to the paths it is given (the command line's
+``Outputs`` gives temporary names it moves into place itself); :func:`write_outputs` (what
+``FieldMap.write`` calls) puts them in a directory, each written to a temporary name there
+and moved into place when complete, nothing existing replaced without ``force``."""
 from __future__ import annotations
 
 import json
@@ -16,7 +20,7 @@ import numpy as np
 
 from ..errors import FieldError
 
-__all__ = ["write_outputs", "OUTPUT_NAMES", "FOXGLOVE_GEOJSON_SCHEMA", "CELLS_TOPIC",
+__all__ = ["write_outputs", "write_files", "OUTPUT_NAMES", "FOXGLOVE_GEOJSON_SCHEMA", "CELLS_TOPIC",
            "TRACK_TOPIC"]
 
 OUTPUT_NAMES = ("map.geojson", "map.png", "map.mcap")
@@ -58,20 +62,35 @@ def _atomic(path: Path, write) -> None:
             tmp.unlink()
 
 
+def write_files(fmap, paths) -> None:
+    """Write the three files (see the module docstring) to ``paths`` {name in
+    :data:`OUTPUT_NAMES`: path}, each straight to its path (no temporary name: the caller's
+    rule; a name missing from ``paths`` is not written)."""
+    doc = fmap.geojson()
+    writers = {"map.geojson": lambda p: _geojson(doc, p), "map.png": lambda p: _png(fmap, p),
+               "map.mcap": lambda p: _mcap(fmap, doc, p)}
+    for name in OUTPUT_NAMES:
+        if name in paths:
+            writers[name](Path(paths[name]))
+
+
 def write_outputs(fmap, out_dir: Path, force: bool = False) -> List[str]:
-    """Write the three files (see the module docstring); their paths."""
+    """Write the three files into ``out_dir`` (created if needed), each to a temporary name
+    moved into place; FieldError for an existing one without ``force`` or an ``out_dir``
+    that is (inside) an input bag.  Their paths."""
     paths = _targets(fmap, out_dir, force)
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = fmap.geojson()
-
-    def geojson(tmp):
-        with open(tmp, "w") as f:
-            json.dump(doc, f, indent=1, allow_nan=False)
-            f.write("\n")
-    _atomic(paths[0], geojson)
+    _atomic(paths[0], lambda tmp: _geojson(doc, tmp))
     _atomic(paths[1], lambda tmp: _png(fmap, tmp))
     _atomic(paths[2], lambda tmp: _mcap(fmap, doc, tmp))
     return [str(p) for p in paths]
+
+
+def _geojson(doc: dict, path: Path) -> None:
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1, allow_nan=False)
+        f.write("\n")
 
 
 def _mcap(fmap, doc: dict, path: Path) -> None:
