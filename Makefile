@@ -59,6 +59,7 @@ run-tractor: $(STAMP)
 
 # a synthetic season (2 tractors x 2 fields x 2 days, docs/season.md) scored on the local pool
 run-season: $(STAMP)
+	mkdir -p out
 	test -d out/season_bags || $(VENV)/bin/tire-traction make-bag --kind season out/season_bags
 	$(VENV)/bin/tire-traction season out/season_bags --tractor-params mfwd=config/mfwd_tractor.yaml --out out/season
 
