@@ -9,13 +9,13 @@ options, an ``--out`` that is not a season directory, a scheduler that cannot be
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from .common import (Outputs, OutputError, add_run_arguments, error, given, jsonable,
-                     load_model_params, segmentation_config, strip_ros_args, warn)
+from .common import (ArgumentParser, Number, Outputs, OutputError, add_number,
+                     add_run_arguments, error, given, jsonable, load_model_params,
+                     segmentation_config, strip_ros_args, warn)
 
 __all__ = ["main"]
 
@@ -25,7 +25,7 @@ _RUN_OPTIONS = ("wheel_topic", "ground_speed_topic", "force_topic", "namespace",
 
 
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog=PROG,
         description="Score every bag under the paths (rosbag2 directories, bare .mcap/.db3) "
                     "as replay and calibrate score one, on a local process pool or a Dask "
@@ -47,18 +47,19 @@ def _parser():
                          "calibrate's --model (default elliptic; none: no calibration)")
     ap.add_argument("--no-map", action="store_true",
                     help="no field maps (default: a map for every bag with a position)")
-    ap.add_argument("--jobs", type=int, default=None, metavar="N",
-                    help="local worker processes (default: the cores; 1: in this process)")
+    add_number(ap, "--jobs", type=Number(int, 1, 256), default=None, metavar="N",
+               help="local worker processes (default: the cores; 1: in this process)")
     ap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                     help="score on this running Dask distributed scheduler instead (its "
                          "workers read the bags at the same paths: a shared filesystem)")
-    ap.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                    help="give up connecting to --scheduler after S seconds (default 10)")
+    add_number(ap, "--scheduler-timeout", type=Number(float, 0, 3600, lo_open=True, unit="s"),
+               default=10.0, metavar="S",
+               help="give up connecting to --scheduler after S seconds (default 10)")
     ap.add_argument("--out", default="season_out", metavar="DIR",
                     help="output and cache directory (default season_out)")
-    ap.add_argument("--report-plots", type=int, default=200, metavar="N",
-                    help="draw the fig. 6 / efficiency plots of at most N runs in "
-                         "report.html (default 200; the rest are in season.json)")
+    add_number(ap, "--report-plots", type=Number(int, 0, 100000), default=200, metavar="N",
+               help="draw the fig. 6 / efficiency plots of at most N runs in "
+                    "report.html (default 200; the rest are in season.json)")
     add_run_arguments(ap)
     return ap
 
@@ -103,12 +104,6 @@ def main(argv=None) -> int:
     from tire_traction.season.work import file_digest
 
     jobs = default_jobs() if args.jobs is None else args.jobs
-    if jobs < 1:
-        return error(PROG, f"--jobs {args.jobs}: must be >= 1")
-    if args.report_plots < 0:
-        return error(PROG, f"--report-plots {args.report_plots}: must be >= 0")
-    if not args.scheduler_timeout > 0:
-        return error(PROG, f"--scheduler-timeout {args.scheduler_timeout}: must be > 0 s")
     if args.scheduler and "://" not in args.scheduler:
         return error(PROG, f"--scheduler {args.scheduler}: expected tcp://HOST:PORT")
     calibrate = None if args.calibrate == "none" else args.calibrate
