@@ -199,7 +199,7 @@ def test_rerun_is_cached_a_damaged_bag_fails_alone_new_bags_computed(scored, bag
     runs = {r['bag']: r for r in doc['runs']}
     bad = runs[str(extra / 'garbage.mcap')]
     assert bad['status'] == 'failed' and 'garbage.mcap' in bad['error']
-    assert f"failed: {bad['error']}" in err
+    assert f"failed: {bad['bag']}: {bad['error']}" in err
     copy = runs[str(extra / 'copy')]
     assert copy['status'] == 'ok' and copy['cached'] is False
     old = [runs[r['bag']] for r in first['runs']]
@@ -356,7 +356,7 @@ def test_killed_worker_fails_its_bag_alone_and_interrupted_season_resumes(bags, 
     dead = runs[str(fifo)]
     assert dead['status'] == 'failed'
     assert 'worker process died (SIGKILL) while scoring it' in dead['error']
-    assert f"failed: {dead['error']}" in err
+    assert f"failed: {dead['bag']}: {dead['error']}" in err
     assert runs[str(fifo2)]['status'] == 'failed'
     # the worker's death is not the bag's fault: not cached (the next call tries again)
     assert not [f for f in (out / 'cache').glob('*.json') if f'{fifo}:' in f.read_text()]

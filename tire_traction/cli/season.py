@@ -251,7 +251,7 @@ def _score_and_write(args, out, outs, entries, runs, todo, keys, cache, client, 
           f"cache), {len(failed)} failed; wrote {out / 'season.json'}, "
           f"{out / 'season.csv'}, {out / 'report.html'}")
     for r in failed:
-        print(f"{PROG}: failed: {r['error']}", file=sys.stderr)
+        print(f"{PROG}: failed: {r['bag']}: {r['error']}", file=sys.stderr)
     return 1 if failed else 0
 
 
