@@ -4,8 +4,13 @@ by the bagio, cli and analysis tests.
 * :func:`make_msg` / :func:`write_bag` -- any streams of the three signals' message types;
 * :func:`simple_streams` -- a short steady run (50 wheel, 25 ground, 50 force messages);
 * :func:`run_bag` -- a field run of :func:`helpers.runs.run_arrays` (passes and headland
-  turns) as a bag, the input the replay / calibrate tests score.
+  turns) as a bag, the input the replay / calibrate tests score;
+* :func:`message_digest` -- the sha256 of a bag's MCAP messages (topic, log and publish time,
+  bytes) and their count: a rebuilt bundled bag must equal the committed one.
 """
+import hashlib
+from pathlib import Path
+
 import numpy as np
 
 from tire_traction.signals import JOINT_STATE, ODOMETRY, TWIST_STAMPED, WRENCH_STAMPED
@@ -13,7 +18,7 @@ from tire_traction.signals import JOINT_STATE, ODOMETRY, TWIST_STAMPED, WRENCH_S
 from .runs import run_arrays
 
 __all__ = ['JS', 'TW', 'OD', 'WR', 'S', 'T0', 'TOPICS', 'store', 'make_msg', 'write_bag',
-           'simple_streams', 'run_bag']
+           'simple_streams', 'run_bag', 'message_digest']
 
 JS, TW, OD, WR = JOINT_STATE, TWIST_STAMPED, ODOMETRY, WRENCH_STAMPED
 S = 1_000_000_000
@@ -125,3 +130,19 @@ def run_bag(tmp_path, name='b', storage='mcap', torque=False, passes=None, drop=
     for k, v in kw.items():
         streams[k] = v
     return write_bag(tmp_path / name, streams, storage=storage, **(msg_kw or {}))
+
+
+def message_digest(bag_dir):
+    """(sha256 hex of every message's topic, log time, publish time and bytes in file order,
+    message count) of the ``*.mcap`` in ``bag_dir``, read with the mcap library."""
+    from mcap.reader import make_reader
+    h = hashlib.sha256()
+    n = 0
+    with open(next(Path(bag_dir).glob('*.mcap')), 'rb') as fh:
+        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
+            h.update(channel.topic.encode())
+            h.update(msg.log_time.to_bytes(8, 'little'))
+            h.update(msg.publish_time.to_bytes(8, 'little'))
+            h.update(msg.data)
+            n += 1
+    return h.hexdigest(), n

@@ -1,13 +1,13 @@
 """synth.field: the bundled field bag (bags/field_zones) is deterministic, current, small,
 a rosbag2 MCAP with GNSS position (NavSatFix) and velocity (TwistWithCovarianceStamped, ENU),
 strips driven both ways over two soil zones as bags/README.md documents."""
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 
 from tire_traction.bagio import BagReader
+from helpers.bags import message_digest
 from tire_traction.cli import make_bag
 from tire_traction.signals import library_decoder
 from tire_traction.synth import field
@@ -16,23 +16,11 @@ REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / 'bags' / 'field_zones'
 
 
-def _digest(bag_dir):
-    from mcap.reader import make_reader
-    h = hashlib.sha256()
-    n = 0
-    with open(next(Path(bag_dir).glob('*.mcap')), 'rb') as fh:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            h.update(channel.topic.encode())
-            h.update(msg.log_time.to_bytes(8, 'little'))
-            h.update(msg.data)
-            n += 1
-    return h.hexdigest(), n
-
 
 def test_rerun_gives_the_committed_messages(tmp_path):
     out = tmp_path / 'field_zones'
     assert make_bag.main([str(out), '--kind', 'field']) == 0
-    assert _digest(out) == _digest(BAG)
+    assert message_digest(out) == message_digest(BAG)
 
 
 def test_bundled_bag_is_small_with_gnss_strips_both_ways():

@@ -1,7 +1,6 @@
 """synth.mfwd: the bundled MFWD bag is deterministic, current, small, labelled synthetic, a
 well-formed rosbag2 MCAP with four wheel joints and torques, made from its documented
 parameter set (config/mfwd_tractor.yaml)."""
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +8,7 @@ import pytest
 import yaml
 
 from helpers import cdr
+from helpers.bags import message_digest
 from tire_traction.cli import make_bag
 from tire_traction.synth import mfwd
 
@@ -16,23 +16,11 @@ REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / 'bags' / 'mfwd_tractor'
 
 
-def _digest(bag_dir):
-    from mcap.reader import make_reader
-    h = hashlib.sha256()
-    n = 0
-    with open(next(Path(bag_dir).glob('*.mcap')), 'rb') as fh:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            h.update(channel.topic.encode())
-            h.update(msg.log_time.to_bytes(8, 'little'))
-            h.update(msg.data)
-            n += 1
-    return h.hexdigest(), n
-
 
 def test_rerun_gives_the_committed_messages(tmp_path):
     out = tmp_path / 'mfwd_tractor'
     assert make_bag.main([str(out), '--kind', 'mfwd']) == 0
-    assert _digest(out) == _digest(BAG)
+    assert message_digest(out) == message_digest(BAG)
     assert make_bag.main([str(out), '--kind', 'mfwd']) == 2          # exists
     assert make_bag.main([str(out), '--kind', 'mfwd', '--rate', '60', '--force']) == 2
 

@@ -1,34 +1,20 @@
 """synth: the bundled bag is deterministic, current, and a well-formed rosbag2 MCAP."""
-import hashlib
 from pathlib import Path
 
 import yaml
 
+from helpers.bags import message_digest
 from tire_traction.cli import make_bag
 from tire_traction.synth import plowing as synth
 
 BAG = Path(__file__).resolve().parents[2] / 'bags' / 'plowing_u650'
 
 
-def _digest(bag_dir):
-    from mcap.reader import make_reader
-    h = hashlib.sha256()
-    n = 0
-    f = next(Path(bag_dir).glob('*.mcap'))
-    with open(f, 'rb') as fh:
-        for _schema, channel, msg in make_reader(fh).iter_messages(log_time_order=False):
-            h.update(channel.topic.encode())
-            h.update(msg.log_time.to_bytes(8, 'little'))
-            h.update(msg.publish_time.to_bytes(8, 'little'))
-            h.update(msg.data)
-            n += 1
-    return h.hexdigest(), n
-
 
 def test_rerun_gives_same_messages(tmp_path):
     out = tmp_path / 'plowing_u650'
     assert make_bag.main([str(out)]) == 0
-    assert _digest(out) == _digest(BAG)
+    assert message_digest(out) == message_digest(BAG)
     assert make_bag.main([str(out)]) == 2            # exists: refused without --force
     assert make_bag.main([str(out), '--force']) == 0
 
