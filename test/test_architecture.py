@@ -2,8 +2,8 @@
 (module level and inside functions alike), with the standard library's ast.
 
 * the model imports no config, no I/O, no ROS (numpy and scipy only);
-* only the node (``estimator.node``) and the player (``playback.player``) import rclpy or ROS
-  message packages;
+* only the node (``estimator.node``), its entry point (``estimator.main``, inside ``run``) and the
+  player (``playback.player``) import rclpy or ROS message packages;
 * bagio is storage only (no signals, analysis, estimator);
 * no library module imports a CLI module;
 * no import cycle between modules.
@@ -46,7 +46,8 @@ THIRD_PARTY = {
     'schemas': {'jsonschema', 'referencing'},
     'season': {'tqdm', 'yaml', 'mcap', 'matplotlib', 'distributed'},
 }
-RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.playback.player'}
+RCLPY_MODULES = {'tire_traction.estimator.node', 'tire_traction.estimator.main',
+                 'tire_traction.playback.player'}
 
 
 def _modules():
