@@ -47,6 +47,8 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
+from tire_traction.config.node import DEFAULT_ROLLING_RADIUS_M  # noqa: E402 (light: no numpy)
+
 NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', 'contact_solve',
          'replay_rate', 'replay_memory', 'logger_rate', 'estimate_rate', 'tractor_cost',
          'load_table_error', 'identify_cost', 'startup', 'field_map', 'season_jobs',
@@ -54,7 +56,7 @@ NAMES = ('estimator_rate', 'estimator_cpu', 'estimator_latency', 'model_eval', '
 
 START_NS = 1_700_000_000 * 1_000_000_000
 OMEGA = 2.5                     # rad/s
-RADIUS = 0.79
+RADIUS = DEFAULT_ROLLING_RADIUS_M      # m, the node's default
 V_GROUND = OMEGA * RADIUS * (1 - 0.15)   # slip 0.15
 FORCE_N = 3000.0
 TOPICS = ('/wheel_speed', '/ground_speed', '/drawbar_force')

@@ -22,6 +22,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from ..bagio import BagError, EmptyBag, open_bag
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..errors import SignalError
 from ..signals import SIGNAL_TYPES, WheelGroups, make_decoder, type_matches
 from .segmentation import (FORCE, GROUND, TORQUE, WHEEL, SegmentationConfig,
@@ -126,7 +127,7 @@ def _skip(skipped, warnings, topic, reason):
     d[reason] = d.get(reason, 0) + 1
 
 
-def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = 0.79,
+def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = DEFAULT_ROLLING_RADIUS_M,
               progress=None, process_every: int = 8192) -> RunInfo:
     """The one read loop: decode the three signals of the bag in log-time order into ``sink``
     (a :class:`StreamingSegmenter` or a collector), calling ``sink.process()`` every
@@ -262,8 +263,8 @@ def stream_run(path, topics: Optional[RunTopics] = None,
     return seg, info
 
 
-def read_run(path, topics: Optional[RunTopics] = None, rolling_radius_m: float = 0.79,
-             progress=None) -> dict:
+def read_run(path, topics: Optional[RunTopics] = None,
+             rolling_radius_m: float = DEFAULT_ROLLING_RADIUS_M, progress=None) -> dict:
     """The three signals of a bag as compact arrays (the same read loop as
     :func:`stream_run`; for callers that need the arrays).
 

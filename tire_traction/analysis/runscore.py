@@ -116,7 +116,7 @@ def segmentation_config(opts):
     """The :class:`~tire_traction.analysis.segmentation.SegmentationConfig` of the run
     options ``opts`` (``windows``, ``trim`` = (seconds, fraction), ``force_threshold`` [N],
     ``min_speed`` [m/s], ``rolling_radius`` [m]; None: ``rolling_radius_m`` of
-    ``opts.params``, else 0.79), validated (AnalysisError)."""
+    ``opts.params``, else the node's default), validated (AnalysisError)."""
     from .segmentation import SegmentationConfig
     return SegmentationConfig(windows=opts.windows, trim_s=opts.trim[0],
                               trim_fraction=opts.trim[1],
@@ -147,6 +147,7 @@ def tractor_setup(params_path) -> Optional[dict]:
     [m].  ParameterError for bad vehicle parameters."""
     from ..config import (NODE_NAME, is_tractor, load_params_file, validate_vehicle,
                           vehicle_parameters_from_file)
+    from ..config.node import DEFAULT_ROLLING_RADIUS_M
     from ..config.params_file import NODE_FILE_NAMES
     if not params_path:
         return None
@@ -159,7 +160,7 @@ def tractor_setup(params_path) -> Optional[dict]:
     if vp['axle.front.driven'] and vp['axle.front.wheels'] and not vp['axle.front.joints']:
         power = []              # the front axle's input power is not measured
     r = vp['axle.rear.rolling_radius_m']
-    r = float(node.get('rolling_radius_m', 0.79) if r is None else r)
+    r = float(node.get('rolling_radius_m', DEFAULT_ROLLING_RADIUS_M) if r is None else r)
     return {'vehicle': vp, 'joints': rear, 'power_joints': power, 'rolling_radius_m': r}
 
 

@@ -60,6 +60,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 from scipy import stats
 
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..errors import AnalysisError, SegmentationError
 from . import slip as _slip
 
@@ -87,7 +88,7 @@ class SegmentationConfig:
     max_gap_s: float = 2.0            #: [s] longer gaps in working samples end a pass
     min_pass_s: float = 10.0          #: [s] shorter working stretches are not passes
     align_tolerance_s: float = 0.25   #: [s] wheel/ground sample must be this close to a force stamp
-    rolling_radius_m: float = 0.79    #: [m] r_rolling in s = 1 − v/(ω r)
+    rolling_radius_m: float = DEFAULT_ROLLING_RADIUS_M    #: [m] r_rolling in s = 1 − v/(ω r)
     max_interp_gap_s: float = 60.0    #: [s] no interpolation across longer gaps (math.inf: none)
     reorder_horizon_s: float = 10.0   #: [s] streaming: stamps may be this much out of order
 

@@ -19,6 +19,7 @@ from ..analysis.runscore import (apply_tractor, jsonable, run_topics, segmentati
                                  tractor_header, tractor_setup)
 from ..analysis.runscore import load_node_params
 from ..analysis.runscore import load_params as load_model_params
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
 
 __all__ = ["strip_ros_args", "parse_trim", "add_run_arguments", "segmentation_config",
            "run_topics", "json_document", "load_node_params", "jsonable", "error", "warn",
@@ -98,7 +99,7 @@ def add_run_arguments(ap, segmentation: bool = True) -> None:
                          "speeds must agree within 1 %%)")
     add_number(ap, "--rolling-radius", type=opts["rolling_radius"], default=None, metavar="M",
                help="rolling radius r in s = 1 - v/(omega r) [m] (default: "
-                    "rolling_radius_m of --params, else 0.79)")
+                    f"rolling_radius_m of --params, else {DEFAULT_ROLLING_RADIUS_M:g})")
     if not segmentation:
         return
     add_number(ap, "--windows", type=opts["windows"], default=9, metavar="N",

@@ -16,13 +16,17 @@ from __future__ import annotations
 
 from typing import Dict
 
-__all__ = ['NODE_NAME', 'NODE_PARAMETERS']
+__all__ = ['NODE_NAME', 'NODE_PARAMETERS', 'DEFAULT_ROLLING_RADIUS_M']
 
 NODE_NAME = 'tire_traction_estimator'
+#: the default rolling radius r of the driven wheel [m]: half of table 1's outer diameter
+#: (1.58 m); ``rolling_radius_m``'s default, the one place of the number
+DEFAULT_ROLLING_RADIUS_M = 0.79
 
 # name -> (default, description, (lo, hi) or None, read_only, choices)
 NODE_PARAMETERS: Dict[str, tuple] = {
-    'rolling_radius_m': (0.79, 'rolling radius r of the driven wheel [m]; s = 1 - v/(omega r)',
+    'rolling_radius_m': (DEFAULT_ROLLING_RADIUS_M,
+                         'rolling radius r of the driven wheel [m]; s = 1 - v/(omega r)',
                          (1e-3, 10.0), False, ()),
     'wheel_speed_topic': ('wheel_speed', 'wheel speed input topic (relative: resolved in the '
                           "node's namespace)", None, True, ()),

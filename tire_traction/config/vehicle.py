@@ -34,6 +34,7 @@ from typing import Any, Dict, Mapping, Optional
 
 from ..errors import ParameterError
 from ..model.vehicle import AXLES, Axle, TractorModel, Vehicle
+from .node import DEFAULT_ROLLING_RADIUS_M
 from .parameters import PARAMETERS, to_si, validate, unknown_message
 
 __all__ = ["VehicleParamSpec", "VEHICLE_PARAMETERS", "VEHICLE_KINDS", "TYRE_FIELDS",
@@ -45,7 +46,6 @@ VEHICLE_KINDS = ("single_wheel", "tractor")
 #: the wheel load comes from the axle load)
 TYRE_FIELDS = tuple(n.split(".", 1)[1] for n in PARAMETERS
                     if n.startswith("tyre.") and n != "tyre.load_kn")
-DEFAULT_ROLLING_RADIUS_M = 0.79
 
 
 @dataclass(frozen=True)
@@ -253,7 +253,8 @@ def to_vehicle(model_params: Mapping[str, Any], vehicle_params: Mapping[str, Any
     """The SI vehicle description: ``(Vehicle, front SIParameters, rear SIParameters)``.
 
     ``rolling_radius_m``: what an unset ``axle.*.rolling_radius_m`` inherits (the node's
-    ``rolling_radius_m``; default 0.79 m).  ParameterError for an impossible set."""
+    ``rolling_radius_m``; default :data:`DEFAULT_ROLLING_RADIUS_M`).  ParameterError for an
+    impossible set."""
     from ..errors import ModelError
     vp = validate_vehicle(vehicle_params, allow_unknown=True)
     r_def = DEFAULT_ROLLING_RADIUS_M if rolling_radius_m is None else float(rolling_radius_m)

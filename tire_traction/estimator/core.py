@@ -82,7 +82,9 @@ from ..analysis.slip import SlipStatus, slip_ratio
 from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
                       build_model, build_tractor, identify_defaults, identify_settings,
                       is_tractor, validate, validate_vehicle)
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..errors import ConfigurationError, ModelError, ParameterError, SignalError
+from ..model.vehicle import front_slip_from_lead
 from ..signals import WheelGroups, make_decoder
 from .inputs import INPUTS, input_types
 from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, Status
@@ -117,7 +119,7 @@ _MIN, _MAX = -(1 << 62), 1 << 62
 class CoreSettings:
     """The node parameters the core uses (SI units), from a parameter dict."""
 
-    rolling_radius_m: float = 0.79
+    rolling_radius_m: float = DEFAULT_ROLLING_RADIUS_M
     sync_tolerance_s: float = 0.02
     interpolation_span_s: float = 0.1
     smoothing_window: int = 1
@@ -1056,7 +1058,8 @@ class EstimatorCore:
         rr, rf = vp["axle.rear.rolling_radius_m"], vp["axle.front.rolling_radius_m"]
         self._radius = self._r_rear = float(r if rr is None else rr)
         self._r_front = float(r if rf is None else rf)
-        self._lead1 = 1.0 + float(vp["vehicle.front_lead"])
+        self._lead = float(vp["vehicle.front_lead"])
+        self._lead1 = 1.0 + self._lead
         self._front_wheels = int(vp["axle.front.wheels"])
         self._front_driven = bool(vp["axle.front.driven"]) and self._front_wheels > 0
         self._transfer_measured = vp["vehicle.weight_transfer"] == "measured"
@@ -1136,7 +1139,7 @@ class EstimatorCore:
             if sf == sf:
                 self._out_slip_f(t, rx, sf, vf, v)
             elif self._front_driven:        # the lead rule, as the model applies it
-                self._out_slip_f(t, rx, 1.0 - (1.0 - s) / self._lead1, vr * self._lead1, v)
+                self._out_slip_f(t, rx, front_slip_from_lead(s, self._lead), vr * self._lead1, v)
         if not self._transfer_measured:
             self._emit_tractor(t, rx, s, sf, math.nan)
         item = (t, v, power, rx, s, sf)

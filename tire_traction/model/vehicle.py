@@ -58,7 +58,8 @@ from .inputs import SIParameters
 from .registry import build, resolve_kind
 
 __all__ = ["AXLES", "Axle", "Vehicle", "AxleState", "TractorState", "TractorCurve",
-           "LoadTable", "TractorModel", "DEFAULT_TABLE_NODES", "DEFAULT_PULL_RANGE"]
+           "LoadTable", "TractorModel", "DEFAULT_TABLE_NODES", "DEFAULT_PULL_RANGE",
+           "front_slip_from_lead"]
 
 #: axle names, in report order
 AXLES = ("front", "rear")
@@ -70,6 +71,17 @@ _MIN_LOAD_FRACTION = 0.02       # the table's lowest wheel load, of the static w
 _TOLERANCE_N = 1e-6             # fixed point: |F(P) - P| <= this [N]
 _MAX_ITERATIONS = 50
 _ERROR_SLIPS = (0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)
+
+
+def front_slip_from_lead(rear_slip, front_lead):
+    """Front slip [-] of a driven front axle from the rear slip and the kinematic lead.
+
+    ``1 - s_front = (1 - s_rear) / (1 + λ)`` at the same ground speed (docs/tractor.md), for
+    a front axle whose wheel speeds are not measured.  The one place of the lead rule: the
+    model, the estimator core and the synthetic MFWD runs use it.  ``rear_slip`` [-] (a float
+    or a numpy array), ``front_lead`` λ [-] (> -1).
+    """
+    return 1.0 - (1.0 - rear_slip) / (1.0 + front_lead)
 
 
 @dataclass(frozen=True)
@@ -432,7 +444,7 @@ class TractorModel:
         self._wfs = vehicle.front.static_load
         self._wrs = vehicle.rear.static_load
         self._k = k
-        self._lead1 = 1.0 + vehicle.front_lead
+        self._lead = vehicle.front_lead
         self._one_driven = not self._fdriven
 
     # ------------------------------------------------------------------ construction
@@ -526,7 +538,7 @@ class TractorModel:
         if sf == sf:
             return sf
         if self._fdriven:
-            return 1.0 - (1.0 - sr) / self._lead1
+            return front_slip_from_lead(sr, self._lead)
         return math.nan
 
     def _te(self, p, sr, sf, gf, gr) -> float:

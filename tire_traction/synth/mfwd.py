@@ -41,6 +41,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import build_tractor, defaults
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
+from ..model.vehicle import front_slip_from_lead
 from .bagfile import TOPICS, write_run_bag
 from .plowing import _ar1
 
@@ -74,7 +76,7 @@ TRUE_VEHICLE_PARAMETERS = {
     "axle.rear.driven": True,
     "axle.rear.wheels": 2,
     "axle.rear.joints": ["rear_left", "rear_right"],
-    "axle.rear.rolling_radius_m": 0.79,
+    "axle.rear.rolling_radius_m": DEFAULT_ROLLING_RADIUS_M,
 }
 JOINTS = ("front_left", "front_right", "rear_left", "rear_right")
 #: rear-slip target of each pass [-]
@@ -137,7 +139,6 @@ def build_run(seed: int = SEED, soil=None, slips=PASS_SLIPS, rates=None):
     tm = true_tractor(soil)
     rate = {**RATES_HZ, **(rates or {})}
     v_ = tm.vehicle
-    lead1 = 1.0 + v_.front_lead
     r_f, r_r = v_.front.rolling_radius, v_.rear.rolling_radius
     phases, t_end, s0 = _profile(np.random.default_rng([seed, 1]), tm, slips)
 
@@ -166,7 +167,7 @@ def build_run(seed: int = SEED, soil=None, slips=PASS_SLIPS, rates=None):
     v_w, s_w, work_w = targets(tw)
     s_r = np.clip(s_w + work_w * _ar1(rng, tw.size, 1 / rate["wheel"], 1.5, 0.008),
                   0.0, 0.6)
-    s_f = 1.0 - (1.0 - s_r) / lead1
+    s_f = front_slip_from_lead(s_r, v_.front_lead)
     v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / rate["wheel"], 3.0, 0.01))
     om_r = v_fine / (r_r * (1 - s_r))
     om_f = v_fine / (r_f * (1 - s_f))

@@ -33,6 +33,7 @@ import numpy as np
 from ..analysis.segmentation import (SegmentationConfig, clean_series, detect_passes,
                                      interpolate_at, slip_series, trimmed_indices,
                                      window_slices)
+from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..model.paper import TABLE2 as _PAPER_TABLE2
 from .bagfile import recorder_qos, write_run_bag
 
@@ -40,7 +41,7 @@ __all__ = ['TABLE2', 'ROLLING_RADIUS_M', 'JOINT_NAME', 'build_run', 'write_bag']
 
 #: table 2 of the paper: slip [%], mean net traction [kN], standard error [kN]
 TABLE2 = tuple(row[:3] for row in _PAPER_TABLE2)
-ROLLING_RADIUS_M = 0.79
+ROLLING_RADIUS_M = DEFAULT_ROLLING_RADIUS_M
 JOINT_NAME = 'rear_left_wheel_joint'
 N_WINDOWS = 9
 START_NS = 1_400_000_000 * 1_000_000_000   # arbitrary epoch (2014-05-13 16:53:20 UTC)
