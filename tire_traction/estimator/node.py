@@ -1,10 +1,15 @@
 """The live estimator node ``tire_traction_estimator`` (``ros2 run tire_traction estimator``).
 
-A thin rclpy shell around :class:`tire_traction.estimator.core.EstimatorCore`: it declares
-the parameters, subscribes to wheel speed, ground speed and drawbar force (raw CDR,
-sensor-data QoS by default), hands every message to the core with its receipt time, and
-publishes (and logs to MCAP) what the core emits.  Topics, parameters and diagnostics:
-docs/node.md.  ``main()`` is :mod:`tire_traction.estimator.main`.
+A thin rclpy shell, in the shape of ros2/demos' ``set_parameters_callback.py``: its
+``__init__`` declares the parameters, subscribes to wheel speed, ground speed and drawbar
+force (raw CDR, sensor-data QoS by default; first, so nothing is lost while the rest is
+built) and adds its callbacks (pre-, on- and post-set parameter callbacks, the diagnostics
+timer, the clock-jump watch).  The logic is in ROS-free parts chosen at construction: the
+wiring of the run (topics, outputs, log channels, emitters, the ``/diagnostics`` encoding)
+is a :class:`~tire_traction.estimator.session.Session`, the estimation an
+:class:`~tire_traction.estimator.core.EstimatorCore`; the node only adapts them to rclpy
+(publishers, its name resolver, QoS, clock, timer).  Topics, parameters and diagnostics:
+docs/node.md.  ``main()`` and the command line are :mod:`tire_traction.estimator.main`.
 """
 
 from __future__ import annotations
@@ -22,14 +27,11 @@ from rclpy.parameter import Parameter
 
 from ..config.node import NODE_NAME, NODE_PARAMETERS
 from ..errors import ConfigurationError, ModelError, ParameterError
-from .inputs import INPUTS, input_types
+from .session import LogChannels, input_topics
 
 __all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMETERS',
-           'make_executor', 'diagnostic_array']
+           'make_executor']
 
-_LEVEL_BYTES = (b'\x00', b'\x01', b'\x02', b'\x03')
-#: the log channel key of the position input (the output ~/position has the key 'position')
-_IN_POSITION = 'input:position'
 #: ROS parameter type names, for the refusals
 _TYPE_WORDS = {Parameter.Type.BOOL: 'a bool (true or false)', Parameter.Type.INTEGER: 'an integer',
                Parameter.Type.DOUBLE: 'a floating-point number', Parameter.Type.STRING: 'a string',
@@ -39,29 +41,10 @@ _TYPE_WORDS = {Parameter.Type.BOOL: 'a bool (true or false)', Parameter.Type.INT
 INTAKE_LIMIT = 100_000
 
 
-def _ros_type(cls) -> str:
-    """'sensor_msgs/msg/JointState' for the message class."""
-    mod = cls.__module__.split('.')
-    return f'{mod[0]}/msg/{cls.__name__}'
-
-
 def _message_class(msgtype: str):
     import importlib
     pkg, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-
-
-def diagnostic_array(statuses, stamp, prefix: str, hardware_id: str):
-    """A ``DiagnosticArray`` of the core's ROS-free statuses (names ``prefix: name``)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    arr = DiagnosticArray()
-    arr.header.stamp = stamp
-    for s in statuses:
-        arr.status.append(DiagnosticStatus(
-            level=_LEVEL_BYTES[s.level], name=f'{prefix}: {s.name}', message=s.message,
-            hardware_id=hardware_id,
-            values=[KeyValue(key=k, value=str(v)) for k, v in s.values]))
-    return arr
 
 
 def _type_refusal(name: str, value, expected) -> str:
@@ -179,13 +162,18 @@ class TractionEstimator(Node):
         self._intake = None
         self._finished = False
         self.core = None
-        self._ch: Dict[str, int] = {}
+        self.session = None
+        self._ch = LogChannels()
         self._clock = self.get_clock()
+        # declare: the node's own parameters (topics, types, QoS) ...
         self._declare_node()
         self._sim = bool(self._pget('use_sim_time'))
         self._set_now(self._sim)
+        # ... subscribe: from here on every input is queued ...
         self._subscribe()
         try:
+            # ... the rest declared and built (session, publishers, log, core), then the
+            # queue handed to the log and the core
             self._build()
             self._go_live()
         except BaseException:
@@ -193,6 +181,7 @@ class TractionEstimator(Node):
                 self._intake.stop()
                 self._intake = None
             raise
+        # callbacks: parameter services and callbacks, diagnostics timer, clock jumps
         if services:
             from rclpy.parameter_service import ParameterService
             self._parameter_service = ParameterService(self)
@@ -208,28 +197,26 @@ class TractionEstimator(Node):
             reliability=(ReliabilityPolicy.RELIABLE if g('qos_reliability') == 'reliable'
                          else ReliabilityPolicy.BEST_EFFORT),
             durability=qos_profile_sensor_data.durability)
-        # the topics, resolved in the node's namespace (relative defaults)
-        self._topics = {k: self.resolve_topic_name(g(f'{k}_topic')) for k in INPUTS}
-        self._input_types = input_types({n: g(n) for n in NODE_PARAMETERS})
-        if g('position_topic'):            # the GNSS position (docs/field.md)
-            from ..signals.types import NAV_SAT_FIX
-            self._topics['position'] = self.resolve_topic_name(g('position_topic'))
-            self._input_types['position'] = NAV_SAT_FIX
+        # the topics, resolved (and remapped) as the node resolves names; the position
+        # (docs/field.md) with a position_topic
+        self._inputs = input_topics({n: g(n) for n in NODE_PARAMETERS}, self.resolve_topic_name)
+        self._topics = {k: t.name for k, t in self._inputs.items()}
         self._intake = intake = _Intake(self)
         self._subs = {}
-        for key in self._topics:
+        for key, t in self._inputs.items():
             ev = SubscriptionEventCallbacks(
                 incompatible_qos=lambda info, _k=key: self._incompatible(_k, info))
             self._subs[key] = self.create_subscription(
-                _message_class(self._input_types[key]), self._topics[key],
-                intake.callback(key, self._now), self._in_qos, raw=True, event_callbacks=ev)
+                _message_class(t.msgtype), t.name, intake.callback(key, self._now),
+                self._in_qos, raw=True, event_callbacks=ev)
 
     def _build(self) -> None:
         """Everything but the subscriptions: the model, vehicle and identification
         parameters, the publishers, the log, the core (the model solved)."""
-        from ..config import (IDENTIFY_PARAMETERS, PARAMETERS, is_tractor, validate)
+        from ..config import IDENTIFY_PARAMETERS, PARAMETERS, validate
         from .core import EstimatorCore
-        from .outputs import OUTPUTS, make_emitters, make_packers, outputs_for
+        from .outputs import OUTPUTS
+        from .session import Session
         self._declare_model()
         g = self._pget
         names = list(PARAMETERS) + list(NODE_PARAMETERS) + list(IDENTIFY_PARAMETERS)
@@ -241,31 +228,30 @@ class TractionEstimator(Node):
         except ParameterError as exc:
             self._refuse(str(exc), exc.name)
         self._out_qos = out_qos = self._output_qos()
+        self.session = session = Session(params, self._inputs, namespace=self.get_namespace(),
+                                         node_name=self.get_name(),
+                                         resolve=self.resolve_topic_name)
 
-        # publishers, one per output (the tractor's too with vehicle.kind: tractor; those of
-        # identify.enabled / advice.enabled when enabled, also later, live)
+        # publishers, one per output of the session (the tractor's too with vehicle.kind:
+        # tractor; those of identify.enabled / advice.enabled when enabled, also later, live)
         self._pubs = {}
-        self._tractor = is_tractor(params)
-        for key, spec in outputs_for(self._tractor, self._features(params)).items():
-            self._pubs[key] = self.create_publisher(_message_class(spec.msgtype), spec.topic,
-                                                    out_qos)
+        for key, t in session.outputs.items():
+            self._pubs[key] = self.create_publisher(_message_class(t.msgtype),
+                                                    OUTPUTS[key].topic, out_qos)
+        self._publish = {k: p.publish for k, p in self._pubs.items()}
         from diagnostic_msgs.msg import DiagnosticArray
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        from .session import DIAGNOSTICS_TOPIC
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
 
         # logging (before the core: the inputs' channels are needed by the callbacks)
         self._log_reason = 'log_enabled is false'
         if g('log_enabled'):
-            self._start_log(self._topics)
+            self._start_log()
         w = self._writer
-        log = w.write if w is not None else None
-        packers = make_packers(g('frame_id'))
-        emit = make_emitters(packers, {k: p.publish for k, p in self._pubs.items()}, log,
-                             self._ch)
-        for key, spec in OUTPUTS.items():      # a few per minute: looked up when emitted
-            if spec.feature:
-                emit[key] = self._feature_emitter(key, packers[key])
+        emit = session.emitters(self._publish, w.write if w is not None else None, self._ch,
+                                live=True)
         try:
-            self.core = EstimatorCore(params, emit, self._topics)
+            self.core = EstimatorCore(params, emit, session.input_names())
         except ConfigurationError as exc:   # e.g. tractor mode without axle.rear.joints
             self._refuse(str(exc), exc.name)
         if self.core.model is None:
@@ -286,11 +272,9 @@ class TractionEstimator(Node):
         intake = self._intake
         core = self.core
         w = self._writer
-        handlers = {'wheel_speed': core.wheel, 'ground_speed': core.ground,
-                    'drawbar_force': core.force, 'position': core.position}
+        handlers = self.session.handlers(core)
         write = w.write if w is not None else None
-        chans = {k: self._ch.get(_IN_POSITION if k == 'position' else k, -1)
-                 for k in self._topics}
+        chans = {k: self._ch.inputs.get(k, -1) for k in handlers}
         queue, taken = intake.queue, 0
         for running in (True, False):
             while queue:
@@ -352,7 +336,7 @@ class TractionEstimator(Node):
                                              self._publish_diagnostics, clock=steady)
         self._jump_handle = None
         self._watch_jumps()
-        types = self._input_types
+        types = {k: t.msgtype for k, t in self._inputs.items()}
         topics = self._topics
         self.get_logger().info(
             f'estimating from {topics["wheel_speed"]} ({types["wheel_speed"]}), '
@@ -362,48 +346,22 @@ class TractionEstimator(Node):
             f'{self._taken_at_start} input(s) taken while starting')
 
     # ------------------------------------------------------------------ identify, advice
-    @staticmethod
-    def _features(params) -> List[str]:
-        """The optional output features enabled by ``params``: 'identify', 'advice', and
-        'position' (``~/position``) with a ``position_topic``."""
-        pos = ['position'] if params.get('position_topic') else []
-        from ..config import identify_settings
-        try:
-            ident, advice = identify_settings(params)
-        except ParameterError:
-            return pos
-        return [f for f, on in (('identify', ident.enabled), ('advice', advice.enabled))
-                if on] + pos
-
-    def _feature_emitter(self, key: str, pack):
-        """Emitter of an optional output (``~/soil_estimate``, ``~/optimal_slip``): its
-        publisher and log channel may be created later (enabled live)."""
-        def emit(stamp_ns, receipt_ns, *values):
-            b = pack(stamp_ns, *values)
-            w = self._writer
-            ch = self._ch.get(key, -1)
-            if w is not None and ch >= 0:
-                w.write(ch, b, receipt_ns)
-            pub = self._pubs.get(key)
-            if pub is not None:
-                pub.publish(b)
-        return emit
-
     def _ensure_feature_outputs(self) -> None:
-        """Publishers (and log channels) of the optional outputs enabled now."""
+        """Publishers (and log channels) of the optional outputs enabled now (live
+        ``identify.enabled`` / ``advice.enabled``); their emitters exist since the start
+        and look them up when they emit."""
         from ..config import IDENTIFY_PARAMETERS
-        from .outputs import outputs_for
+        from .outputs import OUTPUTS
         params = {n: self._pget(n) for n in IDENTIFY_PARAMETERS}
-        for key, spec in outputs_for(self._tractor, self._features(params)).items():
-            if key in self._pubs:
-                continue
-            pub = self.create_publisher(_message_class(spec.msgtype), spec.topic,
+        for key in self.session.enable(params):
+            t = self.session.outputs[key]
+            pub = self.create_publisher(_message_class(t.msgtype), OUTPUTS[key].topic,
                                         self._out_qos)
             self._pubs[key] = pub
+            self._publish[key] = pub.publish
             w = self._writer
             if w is not None and w.ok:
-                self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
-                                            qos=self._out_qos)
+                self.session.log_output(w, self._ch, key, self._out_qos)
 
     def _declare_identify(self, overrides) -> None:
         """``identify.*`` / ``advice.*`` (docs/identification.md §2).  ``identify.parameters``
@@ -742,27 +700,19 @@ class TractionEstimator(Node):
                                   f'({policy}) on {self._topics[key]}')
 
     # ------------------------------------------------------------------ logging
-    def _start_log(self, topics) -> None:
+    def _start_log(self) -> None:
+        """The MCAP log (``log_dir``): a new run directory, the session's channels."""
         from ..bagio.writer import BagWriter
         g = self._pget
         log_dir = os.path.expanduser(g('log_dir'))
         w = BagWriter(log_dir, prefix='tire_traction', compression=g('log_compression'),
                       flush_period_s=float(g('log_flush_period_s')),
-                      custom_data={'tire_traction.node': self.get_fully_qualified_name()},
-                      on_error=self._on_log_error, encoder=self._log_encoder)
+                      custom_data=self.session.custom_data(), on_error=self._on_log_error,
+                      encoder=self._log_encoder)
         self._writer = w
         if not w.open():
             return
-        for key in INPUTS:
-            self._ch[key] = w.add_topic(topics[key], self._input_types[key], qos=self._in_qos)
-        if 'position' in topics:
-            self._ch[_IN_POSITION] = w.add_topic(topics['position'], self._input_types['position'],
-                                                 qos=self._in_qos)
-        for key, pub in self._pubs.items():
-            self._ch[key] = w.add_topic(pub.topic_name, _ros_type(pub.msg_type),
-                                        qos=self._out_qos)
-        self._ch['diagnostics'] = w.add_topic('/diagnostics',
-                                              'diagnostic_msgs/msg/DiagnosticArray')
+        self._ch = self.session.open_log(w, self._in_qos, self._out_qos)
         if w.ok:
             self._log_reason = w.path
 
@@ -815,21 +765,25 @@ class TractionEstimator(Node):
             vals.append(('error', w.error))
         return Status('logging', level, msg, vals)
 
-    def diagnostics(self):
-        """Build the DiagnosticArray (also published on /diagnostics every period)."""
+    def _diagnostics_cdr(self):
+        """``(DiagnosticArray CDR, stamp [ns])``: the core's statuses and the log's, now."""
+        stamp = self._clock.now().nanoseconds
         statuses = self.core.statuses() + [self._logging_status()]
-        fqn = self.get_fully_qualified_name()
-        return diagnostic_array(statuses, self._clock.now().to_msg(), fqn, fqn)
+        return self.session.diagnostics_cdr(statuses, stamp), stamp
+
+    def diagnostics(self):
+        """The ``DiagnosticArray`` published on /diagnostics every period, built now."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+        return deserialize_message(self._diagnostics_cdr()[0], DiagnosticArray)
 
     def _publish_diagnostics(self) -> None:
         self.core.poll(receipt_ns=self._now())   # the identifier: inputs stopped? (25 s)
-        arr = self.diagnostics()
-        self._pub_diag.publish(arr)
+        cdr, stamp = self._diagnostics_cdr()
+        self._pub_diag.publish(cdr)
         w = self._writer
         if w is not None and w.ok:
-            from rclpy.serialization import serialize_message
-            w.write(self._ch['diagnostics'], serialize_message(arr),
-                    self._clock.now().nanoseconds)
+            w.write(self._ch.diagnostics, cdr, stamp)
 
 
 def make_executor(kind: str = 'events', context=None):

@@ -17,14 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional
 
-from ..analysis.runs import resolve_topic
 from ..bagio import BagError, open_bag
-from ..config import NODE_NAME, NODE_PARAMETERS, identify_settings, is_tractor
+from ..config import NODE_NAME, identify_settings, is_tractor
 from ..errors import ConfigurationError, ParameterError
-from ..signals import (DIAGNOSTIC_ARRAY, GROUND_SPEED_TYPES, POSITION_TYPES, SIGNAL_TYPES,
-                       type_matches)
+from ..signals import GROUND_SPEED_TYPES, POSITION_TYPES, SIGNAL_TYPES, type_matches
 from .core import INPUTS, EstimatorCore
-from .outputs import make_emitters, make_packers, outputs_for
+from .session import Session, Topic, input_topics, resolve_name
 
 __all__ = ["EstimateResult", "estimate_bag", "output_topic", "Collected", "collect_bag"]
 
@@ -35,9 +33,7 @@ _DIAG_CATCH_UP = 10
 
 def output_topic(spec_topic: str, namespace: str = "", node_name: str = NODE_NAME) -> str:
     """'~/slip' -> '/ns/tire_traction_estimator/slip' (as the node resolves it)."""
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    return f"{ns}/{node_name}/{spec_topic[2:]}" if spec_topic.startswith("~/") else \
-        resolve_topic(spec_topic, namespace)
+    return resolve_name(spec_topic, namespace, node_name)
 
 
 @dataclass
@@ -78,42 +74,29 @@ def _stamp_of(buf, log_ns: int) -> int:
     return log_ns   # big-endian or unusual: log order (the core decodes it properly)
 
 
-def _diagnostics_cdr(store, statuses, stamp_ns: int, prefix: str) -> bytes:
-    T = store.types
-    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
-    Arr, St, KV = (T["diagnostic_msgs/msg/DiagnosticArray"],
-                   T["diagnostic_msgs/msg/DiagnosticStatus"], T["diagnostic_msgs/msg/KeyValue"])
-    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-    msg = Arr(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
-              status=[St(level=s.level, name=f"{prefix}: {s.name}", message=s.message,
-                         hardware_id=prefix,
-                         values=[KV(key=str(k), value=str(v)) for k, v in s.values])
-                      for s in statuses])
-    return bytes(store.serialize_cdr(msg, DIAGNOSTIC_ARRAY))
-
-
-def _inputs(bag, node_p: Mapping[str, Any], namespace: str, p: Dict[str, Any]):
-    """The input topics and types the core reads from ``bag`` (the position topic only when
-    the bag has it); sets ``p['ground_speed_type']`` / ``p['position_topic']`` to what the
-    bag holds.  BagError for a missing topic or a wrong type."""
-    topics = {k: resolve_topic(str(node_p[f"{k}_topic"]), namespace) for k in INPUTS}
+def _inputs(bag, namespace: str, p: Dict[str, Any]):
+    """The inputs (``{key: Topic}``, :func:`~.session.input_topics`) the core reads from
+    ``bag``, with the bag's message types (the position topic only when the bag has it);
+    sets ``p['ground_speed_type']`` / ``p['position_topic']`` to what the bag holds.
+    BagError for a missing topic or a wrong type."""
+    wanted = input_topics(p, lambda n: resolve_name(n, namespace))
     signal_of = {"wheel_speed": "wheel", "ground_speed": "ground", "drawbar_force": "force"}
-    types = {}
+    inputs = {}
     for key in INPUTS:
-        types[key] = bag.require(topics[key], SIGNAL_TYPES[signal_of[key]], type_matches)
+        t = wanted[key]
+        inputs[key] = Topic(key, t.name,
+                            bag.require(t.name, SIGNAL_TYPES[signal_of[key]], type_matches))
     # the node would be configured for the ground-speed message the bag holds
     for name, msgtype in GROUND_SPEED_TYPES.items():
-        if type_matches(types["ground_speed"], msgtype):
+        if type_matches(inputs["ground_speed"].msgtype, msgtype):
             p["ground_speed_type"] = name
-    pos = str(node_p.get("position_topic") or "")
     p["position_topic"] = ""
-    if pos:
-        pos = resolve_topic(pos, namespace)
-        if pos in bag.topics:
-            types["position"] = bag.require(pos, POSITION_TYPES, type_matches)
-            topics["position"] = pos
-            p["position_topic"] = pos
-    return topics, types
+    pos = wanted.get("position")
+    if pos is not None and pos.name in bag.topics:
+        inputs["position"] = Topic("position", pos.name,
+                                   bag.require(pos.name, POSITION_TYPES, type_matches))
+        p["position_topic"] = pos.name
+    return inputs
 
 
 def _stamp_ordered(bag, topics, feed, horizon: int, bar=None) -> int:
@@ -140,13 +123,9 @@ def _stamp_ordered(bag, topics, feed, horizon: int, bar=None) -> int:
     return late
 
 
-def _handlers(core, topics) -> Dict[str, tuple]:
-    h = {topics["wheel_speed"]: ("wheel_speed", core.wheel),
-         topics["ground_speed"]: ("ground_speed", core.ground),
-         topics["drawbar_force"]: ("drawbar_force", core.force)}
-    if "position" in topics:
-        h[topics["position"]] = ("position", core.position)
-    return h
+def _handlers(session, core) -> Dict[str, tuple]:
+    """``{topic: (input key, handler)}`` of ``core`` for the session's inputs."""
+    return {session.inputs[k].name: (k, h) for k, h in session.handlers(core).items()}
 
 
 def _late_warning(late: int, reorder_horizon_s: float) -> List[str]:
@@ -168,55 +147,43 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
     the bag has the ``position_topic`` (NavSatFix), it is fed too and the log holds
     ``~/position`` (docs/field.md); the ground-speed message type is the bag's.
     """
-    from ..bagio.writer import BagWriter, _typestore
+    from ..bagio.writer import BagWriter
 
     p = {k: v for k, v in params.items()}
-    node_p = {k: p.get(k, NODE_PARAMETERS[k][0]) for k in NODE_PARAMETERS}
-    fqn = (("/" + namespace.strip("/")) if namespace.strip("/") else "") + "/" + NODE_NAME
     warnings: List[str] = []
     out_dir = Path(out_dir)
     if out_dir.exists():
         raise BagError(f"{out_dir} exists (estimate never overwrites; use another --out)")
     with open_bag(bag_path) as bag:
-        topics, types = _inputs(bag, node_p, namespace, p)
+        inputs = _inputs(bag, namespace, p)
+        try:
+            identify_settings(p)
+        except ParameterError as exc:
+            raise ConfigurationError(str(exc), exc.name) from None
+        session = Session(p, inputs, namespace=namespace)
         writer = BagWriter(path=str(out_dir), compression=compression,
-                           custom_data={"tire_traction.node": fqn,
+                           custom_data={**session.custom_data(),
                                         "tire_traction.source": str(bag_path),
                                         "tire_traction.offline": "true"})
         if not writer.open():
             raise BagError(f"{out_dir}: cannot write the log ({writer.error})")
-        ch: Dict[str, int] = {}
-        ch_in = {key: writer.add_topic(topics[key], types[key]) for key in topics}
-        out_topics = {}
-        try:
-            ident_s, advice_s = identify_settings(p)
-        except ParameterError as exc:
-            raise ConfigurationError(str(exc), exc.name) from None
-        features = [f for f, on in (("identify", ident_s.enabled),
-                                    ("advice", advice_s.enabled),
-                                    ("position", "position" in topics)) if on]
-        for key, spec in outputs_for(is_tractor(p), features).items():
-            out_topics[key] = output_topic(spec.topic, namespace)
-            ch[key] = writer.add_topic(out_topics[key], spec.msgtype)
-        ch_diag = writer.add_topic("/diagnostics", DIAGNOSTIC_ARRAY)
-        counts = {t: 0 for t in out_topics.values()}
+        ch = session.open_log(writer)
+        counts = {t.name: 0 for t in session.outputs.values()}
 
-        def counting(key, emit):
-            topic = out_topics[key]
-
-            def f(*a):
+        def counter(topic):
+            def count(_cdr):
                 counts[topic] += 1
-                emit(*a)
-            return f
+            return count
 
-        emit = make_emitters(make_packers(str(node_p["frame_id"])), {}, writer.write, ch)
-        emit = {k: counting(k, e) for k, e in emit.items() if k in out_topics}
+        # the bag writer is the transport: each output logged, then counted
+        emit = session.emitters({k: counter(t.name) for k, t in session.outputs.items()},
+                                writer.write, ch)
         clock_s = [0.0]
-        core = EstimatorCore(p, emit, topics, clock=lambda: clock_s[0])
-        handlers = _handlers(core, topics)
+        core = EstimatorCore(p, emit, session.input_names(), clock=lambda: clock_s[0])
+        handlers = _handlers(session, core)
         fed = {t: 0 for t in handlers}
-        period = int(float(node_p["diagnostics_period_s"]) * 1e9)
-        store = _typestore()
+        ch_in, ch_diag = ch.inputs, ch.diagnostics
+        period = int(session.diagnostics_period_s * 1e9)
         next_diag = None
         last_log = [None]
 
@@ -235,7 +202,7 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
             while log_ns >= next_diag:
                 clock_s[0] = next_diag * 1e-9
                 core.poll(clock_s[0], next_diag)        # the node's diagnostics timer
-                writer.write(ch_diag, _diagnostics_cdr(store, core.statuses(), next_diag, fqn),
+                writer.write(ch_diag, session.diagnostics_cdr(core.statuses(), next_diag),
                              next_diag)
                 next_diag += period
             last_log[0] = log_ns if last_log[0] is None else max(last_log[0], log_ns)
@@ -260,8 +227,8 @@ def estimate_bag(bag_path, params: Mapping[str, Any], out_dir, *, namespace: str
         warnings += _late_warning(late, reorder_horizon_s)
         if writer.error:
             warnings.append(f"log: {writer.error}")
-    return EstimateResult(str(out_dir), fed, counts, warnings, core, dict(topics),
-                          dict(types), writer.error)
+    return EstimateResult(str(out_dir), fed, counts, warnings, core, session.input_names(),
+                          {k: t.msgtype for k, t in session.inputs.items()}, writer.error)
 
 
 @dataclass
@@ -295,9 +262,9 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
     from ..errors import SegmentationError
 
     p = {k: v for k, v in params.items() if not k.startswith(("identify.", "advice."))}
-    node_p = {k: p.get(k, NODE_PARAMETERS[k][0]) for k in NODE_PARAMETERS}
     with open_bag(bag_path) as bag:
-        topics, _types = _inputs(bag, node_p, namespace, p)
+        session = Session(p, _inputs(bag, namespace, p), namespace=namespace)
+        topics = session.input_names()
         out = Collected(str(bag_path), topics)
         tractor = is_tractor(p)
         slip, pred, meas, eff, pos = (out.slip, out.predicted, out.measured, out.efficiency,
@@ -341,7 +308,7 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
                 a_v(v)
             inner(sig, t, v, rx)
         core._dispatch = dispatch
-        handlers = _handlers(core, topics)
+        handlers = _handlers(session, core)
         n = [0]
 
         def feed(item):

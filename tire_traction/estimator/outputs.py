@@ -18,7 +18,7 @@ from ..signals import JOINT_STATE, NAV_SAT_FIX, VECTOR3_STAMPED, WRENCH_STAMPED,
 
 __all__ = ["OutputSpec", "OUTPUTS", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR", "LEVEL_STALE",
            "Status", "make_packers", "make_emitters", "outputs_for", "joint_state_packer",
-           "nav_sat_fix_packer"]
+           "nav_sat_fix_packer", "diagnostic_array_packer"]
 
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE = 0, 1, 2, 3
 
@@ -116,35 +116,68 @@ class Status:
     values: list            #: [(key, value as str)]
 
 
+class _Cdr(bytearray):
+    """A CDR (little endian, XCDR1) message being written: the 4-byte encapsulation header,
+    then fields aligned relative to the payload after it."""
+
+    def __init__(self, stamp_ns: int, frame_id: bytes):
+        super().__init__(b"\x00\x01\x00\x00")
+        sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+        self += struct.pack("<iII", sec, nsec, len(frame_id))
+        self += frame_id
+
+    def align(self, n: int) -> None:
+        self.extend(b"\x00" * ((-(len(self) - 4)) % n))
+
+    def u32(self, n: int) -> None:
+        self.align(4)
+        self += struct.pack("<I", n)
+
+    def string(self, text) -> None:
+        b = str(text).encode() + b"\x00"
+        self.u32(len(b))
+        self += b
+
+
 def joint_state_packer(frame_id: str = "") -> Callable:
     """CDR (little endian, XCDR1) packer of ``sensor_msgs/msg/JointState``:
     ``pack(stamp_ns, names, position, velocity, effort) -> bytes`` (what rclpy's
     ``serialize_message`` gives; alignment relative to the payload after the 4-byte
     encapsulation header: 4 for lengths and strings, 8 for doubles)."""
     fb = frame_id.encode() + b"\x00"
-    head = struct.pack("<I", len(fb)) + fb
 
     def pack(stamp_ns: int, names: Sequence[str], position: Sequence[float],
              velocity: Sequence[float], effort: Sequence[float]) -> bytes:
-        sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-        out = bytearray(b"\x00\x01\x00\x00")
-        out += struct.pack("<iI", sec, nsec)
-        out += head
-
-        def align(n):
-            out.extend(b"\x00" * ((-(len(out) - 4)) % n))
-        align(4)
-        out += struct.pack("<I", len(names))
+        out = _Cdr(stamp_ns, fb)
+        out.u32(len(names))
         for nm in names:
-            b = str(nm).encode() + b"\x00"
-            align(4)
-            out += struct.pack("<I", len(b)) + b
+            out.string(nm)
         for arr in (position, velocity, effort):
-            align(4)
-            out += struct.pack("<I", len(arr))
+            out.u32(len(arr))
             if len(arr):
-                align(8)
+                out.align(8)
                 out += struct.pack("<%dd" % len(arr), *map(float, arr))
+        return bytes(out)
+    return pack
+
+
+def diagnostic_array_packer(prefix: str, hardware_id: str) -> Callable:
+    """CDR (little endian, XCDR1) packer of ``diagnostic_msgs/msg/DiagnosticArray``:
+    ``pack(stamp_ns, statuses) -> bytes`` for :class:`Status` entries, each named
+    ``prefix: name`` with ``hardware_id`` (header frame_id ''; the byte ``level``
+    unaligned, lengths and strings aligned to 4 relative to the payload)."""
+    def pack(stamp_ns: int, statuses: Sequence[Status]) -> bytes:
+        out = _Cdr(stamp_ns, b"\x00")
+        out.u32(len(statuses))
+        for s in statuses:
+            out.append(int(s.level))
+            out.string(f"{prefix}: {s.name}")
+            out.string(s.message)
+            out.string(hardware_id)
+            out.u32(len(s.values))
+            for k, v in s.values:
+                out.string(k)
+                out.string(v)
         return bytes(out)
     return pack
 
