@@ -1011,9 +1011,9 @@ def bench_replay_rate(cfg):
 def estimate_inproc(p: Path, out: Path):
     """``tire-traction estimate`` on bag p (``estimate_bag`` with the CLI's default parameters),
     its log to ``out``; returns the EstimateResult."""
-    from tire_traction.config import NODE_PARAMETERS, defaults
+    from tire_traction.config import defaults, node_defaults
     from tire_traction.estimator.offline import estimate_bag
-    params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
+    params = {**defaults(), **node_defaults()}
     return estimate_bag(str(p), params, out)
 
 

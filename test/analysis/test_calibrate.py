@@ -142,7 +142,7 @@ def test_cli_on_bundled_bag_writes_params_the_node_takes(tmp_path, capsys):
     raw = yaml.safe_load(out.read_text())["/**"]["ros__parameters"]
     for name, spec in PARAMETERS.items():         # ROS types: every double is a YAML float
         group, key = name.split(".", 1)
-        assert type(raw[group][key]) is spec.type, name
+        assert type(raw[group][key]) is spec.py_type, name
     # existing --out: exit 2 unless --force
     assert main([str(BAG), "--out", str(out), "--no-cv"]) == 2
     assert "exists" in capsys.readouterr().err

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from tire_traction.config import (IDENTIFY_NODE_TABLE, IDENTIFY_PARAMETERS, AdviceSettings,
+from tire_traction.config import (IDENTIFY_PARAMETERS, AdviceSettings,
                                   IdentifySettings, identify_defaults,
                                   identify_parameters_from_file, identify_settings,
                                   model_parameters_from_file)
@@ -60,15 +60,13 @@ def test_bad_values_raise_one_line_errors_naming_the_parameter(changes, words):
     assert ei.value.args[0] == msg
 
 
-def test_node_table_has_the_node_parameter_tuple_form():
-    for name, (default, desc, rng, ro, choices) in IDENTIFY_NODE_TABLE.items():
-        spec = IDENTIFY_PARAMETERS[name]
-        assert desc.startswith(spec.description) and ro is False and choices == ()
-        if spec.type is float:
-            lo, hi = rng
-            assert lo <= default <= hi and f"[{spec.unit}]" in desc
-        if spec.type is list:
-            assert default == []                   # a ROS string array, empty by default
+def test_specs_are_live_numbers_in_range_and_empty_lists():
+    for spec in IDENTIFY_PARAMETERS.values():
+        assert spec.description and spec.live and spec.choices == ()
+        if spec.type == "double":
+            assert spec.min_value <= spec.default <= spec.max_value and spec.unit
+        if spec.type == "string_array":
+            assert spec.default_value() == []      # a ROS string array, empty by default
 
 
 def test_params_file_with_identify_values_is_accepted_by_every_reader(tmp_path):

@@ -19,7 +19,7 @@ PKG = REPO / 'tire_traction'
 def test_rolling_radius_default_is_half_table_1s_outer_diameter():
     """0.79 m = 1.58 m / 2 (table 1), the node's default of rolling_radius_m."""
     assert DEFAULT_ROLLING_RADIUS_M == 1.58 / 2 == 0.79
-    assert NODE_PARAMETERS['rolling_radius_m'][0] == DEFAULT_ROLLING_RADIUS_M
+    assert NODE_PARAMETERS['rolling_radius_m'].default == DEFAULT_ROLLING_RADIUS_M
 
 
 def test_lower_layers_default_to_the_same_rolling_radius():

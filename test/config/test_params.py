@@ -12,7 +12,7 @@ def test_defaults_are_valid_and_complete():
     p = validate(defaults())
     assert set(p) == set(PARAMETERS)
     for spec in PARAMETERS.values():
-        assert spec.description and (spec.unit or spec.type is str or spec.unit == "-")
+        assert spec.description and (spec.unit or spec.type == "string" or spec.unit == "-")
 
 
 @pytest.mark.parametrize("name,value,fragment", [

@@ -338,16 +338,16 @@ def test_node_start_up_refusal_is_one_line_exit_2_nothing_started(ros_env, tmp_p
 def test_every_double_parameter_has_finite_bounds():
     """The node's NaN / inf refusal is rclpy's range check (a comparison with NaN is
     false): it holds only while every double parameter has a lower and an upper bound."""
-    from tire_traction.config import IDENTIFY_NODE_TABLE, NODE_PARAMETERS, VEHICLE_PARAMETERS
+    from tire_traction.config import IDENTIFY_PARAMETERS, NODE_PARAMETERS, VEHICLE_PARAMETERS
     for name, spec in tparams.PARAMETERS.items():
-        if spec.type is float:
+        if spec.type == 'double':
             assert math.isfinite(spec.min_value) and math.isfinite(spec.max_value), name
     for name, spec in VEHICLE_PARAMETERS.items():
         if spec.type == 'double':
             assert math.isfinite(spec.min_value) and math.isfinite(spec.max_value), name
-    for name, (default, _t, rng, _ro, _c) in {**NODE_PARAMETERS, **IDENTIFY_NODE_TABLE}.items():
-        if isinstance(default, float):
-            assert rng and all(math.isfinite(x) for x in rng), name
+    for name, spec in {**NODE_PARAMETERS, **IDENTIFY_PARAMETERS}.items():
+        if spec.type == 'double':
+            assert math.isfinite(spec.min_value) and math.isfinite(spec.max_value), name
 
 
 def test_node_own_option_refusal_is_one_line(ros_env, tmp_path):

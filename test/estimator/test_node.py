@@ -201,7 +201,7 @@ def test_all_model_parameters_declared_with_descriptors(ros, tmp_path):
         assert rig.est.has_parameter(name)
         d = rig.est.describe_parameter(name)
         assert spec.description.split()[0] in d.description
-        if spec.type is float:
+        if spec.type == 'double':
             assert d.floating_point_range
             if spec.unit and spec.unit != '-':
                 assert spec.unit in d.description

@@ -173,7 +173,7 @@ def parameter_bounds(name: str) -> tuple:
     spec = PARAMETERS.get(name)
     if spec is None:
         raise CalibrationError(f"unknown parameter {name!r}")
-    if spec.type is not float:
+    if spec.type != "double":
         raise CalibrationError(f"parameter {name} is a choice ({spec.range_text()}), "
                                f"not a number that can be fitted")
     lo = -1e12 if spec.min_value is None else spec.min_value
@@ -636,7 +636,7 @@ def write_params_yaml(path, res: CalibrationResult, header_lines: Sequence[str] 
         out.append(f"    {group}:")
         for key, value in items.items():
             spec = PARAMETERS[f"{group}.{key}"]
-            text = _yaml_float(value) if spec.type is float else str(value)
+            text = _yaml_float(value) if spec.type == "double" else str(value)
             note = ""
             if f"{group}.{key}" in res.parameters:
                 fp = res.parameters[f"{group}.{key}"]

@@ -67,16 +67,16 @@ def load_node_params(path=None, overrides=None) -> dict:
     """The node's view of a params file, as ``tire-traction estimate`` runs the core: model
     defaults and node parameter defaults, updated from the file's model, node, vehicle and
     ``identify.*`` / ``map.*`` entries, then ``overrides`` (e.g. topic flags); the model
-    parameters validated.  ParameterError (one line, file and line) / OSError otherwise."""
-    from ..config import (IDENTIFY_PARAMETERS, NODE_NAME, NODE_PARAMETERS, PARAMETERS,
-                          VEHICLE_PARAMETERS, defaults, load_params_file, validate)
-    from ..config.params_file import NODE_FILE_NAMES
-    params = {**defaults(), **{k: v[0] for k, v in NODE_PARAMETERS.items()}}
+    parameters validated.  The file's values are checked as the node checks them at start-up
+    (:func:`tire_traction.config.params_file.node_parameters_from_file`), so a file the node
+    refuses is refused here.  ParameterError (one line, the parameter, file and line) /
+    OSError otherwise."""
+    from ..config import PARAMETERS, ROS_STANDARD_PARAMETERS, defaults, node_defaults, validate
+    from ..config.params_file import node_parameters_from_file
+    params = {**defaults(), **node_defaults()}
     if path:
-        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
-        params.update({k: v for k, v in found.items()
-                       if k in PARAMETERS or k in NODE_PARAMETERS
-                       or k in VEHICLE_PARAMETERS or k in IDENTIFY_PARAMETERS})
+        params.update({k: v for k, v in node_parameters_from_file(path).items()
+                       if k not in ROS_STANDARD_PARAMETERS})
     params.update(overrides or {})
     params.update(validate({k: v for k, v in params.items() if k in PARAMETERS}))
     return params
@@ -92,7 +92,7 @@ def node_value(opts, name: str):
         found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
         if name in found:
             return found[name]
-    return NODE_PARAMETERS[name][0]
+    return NODE_PARAMETERS[name].default
 
 
 def run_topics(opts):

@@ -28,7 +28,8 @@ PROG = "tire-traction calibrate"
 
 def _window_range() -> Number:
     from ..config import IDENTIFY_PARAMETERS
-    lo, hi = IDENTIFY_PARAMETERS["identify.window_s"].range
+    spec = IDENTIFY_PARAMETERS["identify.window_s"]
+    lo, hi = spec.min_value, spec.max_value
     return Number(float, lo, hi, unit="s")
 
 

@@ -69,7 +69,8 @@ def parse_trim(text):
 
 def _run_options():
     from ..config import NODE_PARAMETERS
-    lo, hi = NODE_PARAMETERS["rolling_radius_m"][2]      # the node's range
+    spec = NODE_PARAMETERS["rolling_radius_m"]            # the node's range
+    lo, hi = spec.min_value, spec.max_value
     return {"rolling_radius": Number(float, lo, hi, unit="m"),
             "windows": Number(int, 2, 10000),
             "force_threshold": Number(float, 0.0, 1e7, unit="N"),

@@ -65,14 +65,15 @@ def main(argv=None) -> int:
 
 
 def _run(args, out, outs) -> int:
+    from ..analysis.runscore import node_value
     from ..analysis.segmentation import check_rolling_radius
     from ..bagio import BagError
     from ..errors import AnalysisError, ConfigurationError, ParameterError
     from ..estimator.offline import estimate_bag
 
-    try:
+    try:        # replay's check and reason first, then the node's checks of every value
+        check_rolling_radius(node_value(args, "rolling_radius_m"))
         params = load_node_params(args.params)
-        check_rolling_radius(params["rolling_radius_m"])      # replay's check and reason
     except (ParameterError, AnalysisError, OSError) as exc:
         return error(PROG, f"parameters: {exc}")
     outs.reserve()

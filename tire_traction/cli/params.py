@@ -13,7 +13,8 @@ __all__ = ["main"]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="tire-traction params",
                                  description="List the parameters (model, node, vehicle, "
-                                             "identification) with units and ranges.")
+                                             "axles, identification, advice, map, ROS) with "
+                                             "units and ranges.")
     ap.add_argument("--group", choices=list(GROUPS), help="only this group")
     ap.add_argument("--markdown", action="store_true",
                     help="the Markdown tables of docs/node.md")
@@ -21,14 +22,18 @@ def main(argv=None) -> int:
     if args.markdown:
         print(markdown_tables(), end="")
         return 0
-    for r in parameter_rows():
-        if args.group and r.group != args.group:
+    for s in parameter_rows():
+        if args.group and s.group != args.group:
             continue
-        unit = f" [{r.unit}]" if r.unit else ""
-        rng = f"  {r.range}" if r.range else ""
-        live = "" if r.live else "  (restart)"
-        print(f"{r.name:<34} {r.type:<12} {r.default!s:<14}{unit}{rng}{live}\n"
-              f"    {r.description}")
+        unit = f" [{s.unit}]" if s.unit and s.unit != "-" else ""
+        rng = s.range_text(unit=False)
+        rng = f"  {rng}" if rng else ""
+        live = "" if s.live else "  (restart)"
+        default = s.default_value()
+        if default is None:
+            default = f"unset (= {s.inherits})" if s.inherits else "unset"
+        print(f"{s.name:<34} {s.type:<12} {default!s:<14}{unit}{rng}{live}\n"
+              f"    {s.description}")
     return 0
 
 

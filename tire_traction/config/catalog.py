@@ -1,117 +1,100 @@
-"""Every parameter the node and the commands accept, in one list: the model's
-(:data:`PARAMETERS`), the node's (:data:`NODE_PARAMETERS`), the vehicle's
-(:data:`VEHICLE_PARAMETERS`) and the identification's and slip advice's
-(:data:`IDENTIFY_PARAMETERS`).  ``tire-traction params`` prints it; docs/node.md's
-parameter tables are generated from it (test/test_docs.py checks they are current).
+"""Every parameter the node and the commands accept, in one table, and the one check of a
+parameter set that the node's start-up and ``tire-traction estimate`` share.
+
+:data:`ALL_PARAMETERS` holds the :class:`~tire_traction.config.spec.ParamSpec` of the model's
+(:data:`PARAMETERS`), the node's (:data:`NODE_PARAMETERS`), the vehicle's and axles'
+(:data:`VEHICLE_PARAMETERS`), the identification's, slip advice's and field map's
+(:data:`IDENTIFY_PARAMETERS`) and the two every rclpy node has (``use_sim_time``,
+``start_type_description_service``).  ``tire-traction params`` prints it; docs/node.md's
+parameter tables are generated from it (:func:`markdown_tables`; test/test_docs.py checks
+they are current); :func:`validate_parameters` checks a parameter set against it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import List
+from typing import Any, Dict, List, Mapping
 
-from .identify import IDENTIFY_PARAMETERS
-from .node import NODE_PARAMETERS
-from .parameters import PARAMETERS
-from .vehicle import VEHICLE_PARAMETERS
+from ..errors import ParameterError
+from .identify import IDENTIFY_PARAMETERS, identify_settings
+from .node import NODE_PARAMETERS, ROS_PARAMETERS
+from .parameters import PARAMETERS, unknown_message, validate
+from .spec import GROUPS, ParamSpec, check_value, spec_table
+from .vehicle import VEHICLE_PARAMETERS, validate_vehicle
 
-__all__ = ["ParameterRow", "GROUPS", "parameter_rows", "markdown_tables"]
+__all__ = ["ALL_PARAMETERS", "GROUPS", "parameter_rows", "markdown_tables",
+           "validate_parameters"]
 
-#: group -> heading of its table
-GROUPS = {
-    "model": "Model (soil, tyre, the paper's readings)",
-    "node": "Node (topics, pairing, QoS, logging)",
-    "vehicle": "Vehicle (tractor mode: docs/tractor.md)",
-    "identify": "Soil identification and slip advice (docs/identification.md)",
-}
-
-
-@dataclass(frozen=True)
-class ParameterRow:
-    """One parameter as users see it."""
-
-    name: str
-    group: str
-    type: str           #: double, integer, bool, string, string_array
-    default: object     #: None: unset (inherits ``inherits``)
-    unit: str
-    range: str          #: allowed values, '' when any
-    live: bool          #: may change while the node runs
-    description: str
-    inherits: str = ""
+#: name -> spec of every parameter, grouped as :data:`~tire_traction.config.spec.GROUPS`
+ALL_PARAMETERS: Dict[str, ParamSpec] = spec_table(sorted(
+    [*PARAMETERS.values(), *NODE_PARAMETERS.values(), *VEHICLE_PARAMETERS.values(),
+     *IDENTIFY_PARAMETERS.values(), *ROS_PARAMETERS.values()],
+    key=lambda s: list(GROUPS).index(s.group)))
 
 
-def _range(lo, hi, unit="", lo_inc=True, hi_inc=True) -> str:
-    if lo is None and hi is None:
-        return ""
-    a = "[" if lo_inc and lo is not None else "("
-    b = "]" if hi_inc and hi is not None else ")"
-    return (f"{a}{'-inf' if lo is None else f'{lo:g}'}, "
-            f"{'inf' if hi is None else f'{hi:g}'}{b}")
+def parameter_rows() -> List[ParamSpec]:
+    """All parameters, grouped, in declaration order (the specs themselves)."""
+    return list(ALL_PARAMETERS.values())
 
 
-def parameter_rows() -> List[ParameterRow]:
-    """All parameters, grouped, in declaration order."""
-    rows = []
-    for s in PARAMETERS.values():
-        rng = ("one of " + ", ".join(s.choices) if s.choices else
-               _range(s.min_value, s.max_value, s.unit, s.min_inclusive, s.max_inclusive))
-        rows.append(ParameterRow(s.name, "model", "string" if s.type is str else "double",
-                                 s.default, "" if s.unit == "-" else s.unit, rng, True,
-                                 s.description))
-    for name, (default, text, rng, read_only, choices) in NODE_PARAMETERS.items():
-        typ = ("bool" if isinstance(default, bool) else "integer" if isinstance(default, int)
-               else "double" if isinstance(default, float) else "string")
-        unit = ""
-        if text.endswith("]") and "[" in text:
-            unit = text[text.rindex("[") + 1:-1]
-            text = text[:text.rindex("[")].rstrip()
-        r = "one of " + ", ".join(choices) if choices else (_range(*rng) if rng else "")
-        rows.append(ParameterRow(name, "node", typ, default, "" if unit == "-" else unit, r,
-                                 not read_only, text))
-    for s in VEHICLE_PARAMETERS.values():
-        r = ("one of " + ", ".join(s.choices) if s.choices else
-             _range(s.min_value, s.max_value, s.unit, s.min_inclusive, s.max_inclusive))
-        rows.append(ParameterRow(s.name, "vehicle", s.type, s.default,
-                                 "" if s.unit == "-" else s.unit, r, not s.read_only,
-                                 s.description, s.inherits or ""))
-    for s in IDENTIFY_PARAMETERS.values():
-        typ = {bool: "bool", float: "double", list: "string_array", int: "integer",
-               str: "string"}[s.type]
-        r = _range(*s.range) if s.range else ""
-        default = list(s.default) if s.type is list else s.default
-        rows.append(ParameterRow(s.name, "identify", typ, default,
-                                 "" if s.unit == "-" else s.unit, r, not s.read_only,
-                                 s.description))
-    return rows
+def validate_parameters(params: Mapping[str, Any], *, strict: bool = True) -> Dict[str, Any]:
+    """Check a flat ``{name: value}`` parameter set as the node checks its parameters at
+    start-up, and return it with each value in its canonical type (names left out keep their
+    defaults; they are not added).
+
+    The one check that the node (:class:`~tire_traction.estimator.node.TractionEstimator`,
+    on the values it declared) and ``tire-traction estimate`` / ``map`` (on a params file's
+    values, :func:`tire_traction.analysis.runscore.load_node_params`) share, so both accept
+    and refuse the same files: every name known (:data:`ALL_PARAMETERS`); every value
+    :func:`~tire_traction.config.spec.check_value`'s (type, range, choice, NaN; ``strict``:
+    typed as ROS types a params file, the default); then each group's rules on the whole set:
+    the model's combination (:func:`~tire_traction.config.validate`), the vehicle's
+    (:func:`~tire_traction.config.validate_vehicle`), the identified parameter names
+    (:func:`~tire_traction.config.identify_settings`).  Raises :class:`ParameterError`
+    naming the (first) parameter at fault.
+    """
+    out: Dict[str, Any] = {}
+    for name, value in params.items():
+        spec = ALL_PARAMETERS.get(name)
+        if spec is None:
+            raise ParameterError(unknown_message(name, list(ALL_PARAMETERS)), name)
+        out[name] = check_value(spec, value, strict=strict)
+    validate({k: v for k, v in out.items() if k in PARAMETERS})
+    validate_vehicle({k: v for k, v in out.items() if k in VEHICLE_PARAMETERS})
+    identify_settings({k: v for k, v in out.items() if k in IDENTIFY_PARAMETERS})
+    return out
 
 
 def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
-def _default(r: ParameterRow) -> str:
-    if r.default is None:
-        return f"unset (= `{r.inherits}`)" if r.inherits else "unset"
-    if isinstance(r.default, bool):
-        return "true" if r.default else "false"
-    if isinstance(r.default, str):
-        return f"`'{r.default}'`"
-    return f"`{r.default!r}`" if not isinstance(r.default, float) else f"`{r.default:g}`"
+def _default(s: ParamSpec) -> str:
+    if s.default is None:
+        return f"unset (= `{s.inherits}`)" if s.inherits else "unset"
+    if isinstance(s.default, bool):
+        return "true" if s.default else "false"
+    if isinstance(s.default, str):
+        return f"`'{s.default}'`"
+    if isinstance(s.default, tuple):
+        return f"`{list(s.default)!r}`"
+    return f"`{s.default:g}`" if isinstance(s.default, float) else f"`{s.default!r}`"
+
+
+def _unit(s: ParamSpec) -> str:
+    return "" if s.unit == "-" else s.unit
 
 
 def markdown_tables() -> str:
     """docs/node.md's parameter section (one table per group)."""
     out = []
-    rows = parameter_rows()
     for group, title in GROUPS.items():
         out.append(f"### {title}\n")
         out.append("| name | type | default | unit | range | change | description |")
         out.append("|---|---|---|---|---|---|---|")
-        for r in rows:
-            if r.group != group:
+        for s in ALL_PARAMETERS.values():
+            if s.group != group:
                 continue
-            out.append(f"| `{r.name}` | {r.type} | {_cell(_default(r))} | {_cell(r.unit)} | "
-                       f"{_cell(r.range)} | {'live' if r.live else 'restart'} | "
-                       f"{_cell(r.description)} |")
+            out.append(f"| `{s.name}` | {s.type} | {_cell(_default(s))} | {_cell(_unit(s))} | "
+                       f"{_cell(s.range_text(unit=False))} | "
+                       f"{'live' if s.live else 'restart'} | {_cell(s.description)} |")
         out.append("")
     return "\n".join(out).rstrip() + "\n"

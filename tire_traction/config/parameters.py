@@ -20,11 +20,11 @@ files is :mod:`tire_traction.config.params_file`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
 from ..errors import ParameterError
 from ..model import KIND_CHOICES, SEMI_EMPIRICAL_KINDS, SIParameters, build, build_all
+from .spec import ParamSpec, check_value, spec_table
 
 __all__ = [
     "ParameterError",
@@ -40,113 +40,82 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One declared parameter.
-
-    ``min_value``/``max_value`` are ``None`` when open; ``min_inclusive``/``max_inclusive``
-    say whether the bound itself is allowed (ROS ``FloatingPointRange`` is inclusive, so the
-    node declares the closed hull and :func:`validate` enforces strictness).
-    """
-
-    name: str
-    default: Any
-    type: type
-    unit: str
-    description: str
-    min_value: float | None = None
-    max_value: float | None = None
-    min_inclusive: bool = True
-    max_inclusive: bool = True
-    choices: tuple[str, ...] = field(default_factory=tuple)
-
-    def range_text(self) -> str:
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        lo = "-inf" if self.min_value is None else f"{self.min_value:g}"
-        hi = "inf" if self.max_value is None else f"{self.max_value:g}"
-        lb = "[" if (self.min_inclusive and self.min_value is not None) else "("
-        rb = "]" if (self.max_inclusive and self.max_value is not None) else ")"
-        return f"{lb}{lo}, {hi}{rb} {self.unit}".rstrip()
-
-
 def _f(name, default, unit, description, lo=None, hi=None, lo_inc=True, hi_inc=True):
-    return ParamSpec(name, float(default), float, unit, description, lo, hi, lo_inc, hi_inc)
+    return ParamSpec(name, "double", float(default), unit, description, lo, hi, lo_inc, hi_inc,
+                     group="model")
 
 
 def _s(name, default, description, choices):
-    return ParamSpec(name, default, str, "", description, choices=tuple(choices))
+    return ParamSpec(name, "string", default, "", description, choices=tuple(choices),
+                     group="model")
 
 
-#: Ordered mapping name -> :class:`ParamSpec`.  Defaults are the paper's case (table 1,
-#: table 3, table 4's z_p and q_p); the ``model.*`` switches select the documented
-#: interpretations of the paper (docs/model.md).
-PARAMETERS: dict[str, ParamSpec] = {
-    p.name: p
-    for p in [
-        _f("soil.k", 55.0, "kPa/cm^n",
-           "pressure-sinkage modulus k of p = k z^n (eq. 3), with z in centimetres "
-           "(see model.sinkage_unit)", 0.0, 1.0e6, lo_inc=False),
-        _f("soil.n", 1.3, "-", "pressure-sinkage exponent n (eq. 3)", 0.0, 5.0, lo_inc=False),
-        _f("soil.cohesion_kpa", 25.0, "kPa", "soil cohesion c (eq. 12)", 0.0, 1000.0),
-        _f("soil.friction_angle_deg", 32.0, "deg", "angle of internal friction (eq. 12)",
-           0.0, 90.0, lo_inc=False, hi_inc=False),
-        _f("soil.shear_modulus_m", 0.05, "m", "shear deformation modulus K (eq. 13)",
-           0.0, 10.0, lo_inc=False),
-        _f("soil.cone_index_kpa", 970.0, "kPa", "cone index CI (eq. 15)", 0.0, 1.0e5, lo_inc=False),
-        _f("tyre.load_kn", 11.75, "kN", "vertical load G on the wheel (eqs. 4, 14, 15)",
-           0.0, 1000.0, lo_inc=False),
-        _f("tyre.outer_diameter_m", 1.58, "m", "unloaded outer diameter d = 2 r0", 0.0, 10.0,
-           lo_inc=False),
-        _f("tyre.section_height_m", 0.307, "m", "section height h (eqs. 7-9, 15)", 0.0, 5.0,
-           lo_inc=False),
-        _f("tyre.section_width_m", 0.370, "m",
-           "section width of the tyre (table 1); used for Bn when model.bn_width = section",
-           0.0, 5.0, lo_inc=False),
-        _f("tyre.contact_width_m", 0.300, "m",
-           "undeflected contact width b: minor axis of the super ellipse (eq. 2) and b of "
-           "eqs. 5, 7, 8", 0.0, 5.0, lo_inc=False),
-        _f("tyre.deflection_m", 0.02, "m",
-           "tyre deflection z_p under load (input: eqs. 10 and 11 are one equation)",
-           0.0, 5.0, lo_inc=False),
-        _f("tyre.volume_stiffness_kn_m3", 27000.0, "kN/m^3",
-           "tyre volume stiffness q_p (eq. 4)", 0.0, 1.0e9, lo_inc=False),
-        _f("tyre.lug_height_m", 0.0, "m",
-           "lug height; > 0 splits the pressure into lug and tread-band pressure", 0.0, 1.0),
-        _f("tyre.super_ellipse_exponent", 3.5, "-", "super-ellipse exponent of the patch (eq. 2)",
-           1.0, 50.0, lo_inc=False),
-        _s("model.deformation", "elliptic",
-           "tyre deformation model: constant section width (eq. 5) or elliptic "
-           "cross-section widening under load (eqs. 6-9)", ("constant", "elliptic")),
-        _s("model.constant_volume", "rectangle",
-           "volume change of the constant-width model: rectangle b*h times the arc-length "
-           "change (default), ellipse pi/4*b_section*h times it, or eq5 as printed",
-           ("rectangle", "ellipse", "eq5")),
-        _s("model.tau_max", "fitted",
-           "maximum shear stress: 'fitted' = c + tan(phi)*C*(G/A)^(1/n), C fitted to table 4 "
-           "and fig. 4 (labelled fit); 'mohr_coulomb' = c + (G/A) tan(phi) (eq. 12 with the "
-           "mean pressure)", ("fitted", "mohr_coulomb")),
-        _s("model.shear", "mid_patch",
-           "shear displacement of eq. 13: one displacement j = s*l_c/2 at mid-patch, or the "
-           "patch integral of 1-exp(-s*x/K) over the super ellipse",
-           ("mid_patch", "patch_integral")),
-        _s("model.bn_width", "section",
-           "width b in the wheel numeric Bn (eq. 15): tyre section width or contact width",
-           ("section", "contact")),
-        _s("model.balance", "volume",
-           "what the soil reaction balances: q_p*dV_p (eq. 4 right-hand side, reproduces "
-           "table 4) or the load G (eq. 4 left-hand side)", ("volume", "load")),
-        _s("model.sinkage_unit", "cm",
-           "unit of z in p = k z^n: cm (reproduces the paper) or m (eq. 3 as printed; "
-           "has no geometry solution for table 3's k)", ("cm", "m")),
-        _s("model.kind", "semi_empirical",
-           "which model the node uses: 'semi_empirical' = this paper's model with the "
-           "deformation of model.deformation; 'brixius' (Brixius 1987, ASAE D497) or "
-           "'wismer_luth' (Wismer & Luth 1974) = the empirical cone-index baselines "
-           "(docs/beyond.md); 'constant' / 'elliptic' name a deformation model directly",
-           KIND_CHOICES),
-    ]
-}
+#: Ordered mapping name -> :class:`~tire_traction.config.spec.ParamSpec`.  Defaults are the
+#: paper's case (table 1, table 3, table 4's z_p and q_p); the ``model.*`` switches select
+#: the documented interpretations of the paper (docs/model.md).
+PARAMETERS: dict[str, ParamSpec] = spec_table([
+    _f("soil.k", 55.0, "kPa/cm^n",
+       "pressure-sinkage modulus k of p = k z^n (eq. 3), with z in centimetres "
+       "(see model.sinkage_unit)", 0.0, 1.0e6, lo_inc=False),
+    _f("soil.n", 1.3, "-", "pressure-sinkage exponent n (eq. 3)", 0.0, 5.0, lo_inc=False),
+    _f("soil.cohesion_kpa", 25.0, "kPa", "soil cohesion c (eq. 12)", 0.0, 1000.0),
+    _f("soil.friction_angle_deg", 32.0, "deg", "angle of internal friction (eq. 12)",
+       0.0, 90.0, lo_inc=False, hi_inc=False),
+    _f("soil.shear_modulus_m", 0.05, "m", "shear deformation modulus K (eq. 13)",
+       0.0, 10.0, lo_inc=False),
+    _f("soil.cone_index_kpa", 970.0, "kPa", "cone index CI (eq. 15)", 0.0, 1.0e5, lo_inc=False),
+    _f("tyre.load_kn", 11.75, "kN", "vertical load G on the wheel (eqs. 4, 14, 15)",
+       0.0, 1000.0, lo_inc=False),
+    _f("tyre.outer_diameter_m", 1.58, "m", "unloaded outer diameter d = 2 r0", 0.0, 10.0,
+       lo_inc=False),
+    _f("tyre.section_height_m", 0.307, "m", "section height h (eqs. 7-9, 15)", 0.0, 5.0,
+       lo_inc=False),
+    _f("tyre.section_width_m", 0.370, "m",
+       "section width of the tyre (table 1); used for Bn when model.bn_width = section",
+       0.0, 5.0, lo_inc=False),
+    _f("tyre.contact_width_m", 0.300, "m",
+       "undeflected contact width b: minor axis of the super ellipse (eq. 2) and b of "
+       "eqs. 5, 7, 8", 0.0, 5.0, lo_inc=False),
+    _f("tyre.deflection_m", 0.02, "m",
+       "tyre deflection z_p under load (input: eqs. 10 and 11 are one equation)",
+       0.0, 5.0, lo_inc=False),
+    _f("tyre.volume_stiffness_kn_m3", 27000.0, "kN/m^3",
+       "tyre volume stiffness q_p (eq. 4)", 0.0, 1.0e9, lo_inc=False),
+    _f("tyre.lug_height_m", 0.0, "m",
+       "lug height; > 0 splits the pressure into lug and tread-band pressure", 0.0, 1.0),
+    _f("tyre.super_ellipse_exponent", 3.5, "-", "super-ellipse exponent of the patch (eq. 2)",
+       1.0, 50.0, lo_inc=False),
+    _s("model.deformation", "elliptic",
+       "tyre deformation model: constant section width (eq. 5) or elliptic "
+       "cross-section widening under load (eqs. 6-9)", ("constant", "elliptic")),
+    _s("model.constant_volume", "rectangle",
+       "volume change of the constant-width model: rectangle b*h times the arc-length "
+       "change (default), ellipse pi/4*b_section*h times it, or eq5 as printed",
+       ("rectangle", "ellipse", "eq5")),
+    _s("model.tau_max", "fitted",
+       "maximum shear stress: 'fitted' = c + tan(phi)*C*(G/A)^(1/n), C fitted to table 4 "
+       "and fig. 4 (labelled fit); 'mohr_coulomb' = c + (G/A) tan(phi) (eq. 12 with the "
+       "mean pressure)", ("fitted", "mohr_coulomb")),
+    _s("model.shear", "mid_patch",
+       "shear displacement of eq. 13: one displacement j = s*l_c/2 at mid-patch, or the "
+       "patch integral of 1-exp(-s*x/K) over the super ellipse",
+       ("mid_patch", "patch_integral")),
+    _s("model.bn_width", "section",
+       "width b in the wheel numeric Bn (eq. 15): tyre section width or contact width",
+       ("section", "contact")),
+    _s("model.balance", "volume",
+       "what the soil reaction balances: q_p*dV_p (eq. 4 right-hand side, reproduces "
+       "table 4) or the load G (eq. 4 left-hand side)", ("volume", "load")),
+    _s("model.sinkage_unit", "cm",
+       "unit of z in p = k z^n: cm (reproduces the paper) or m (eq. 3 as printed; "
+       "has no geometry solution for table 3's k)", ("cm", "m")),
+    _s("model.kind", "semi_empirical",
+       "which model the node uses: 'semi_empirical' = this paper's model with the "
+       "deformation of model.deformation; 'brixius' (Brixius 1987, ASAE D497) or "
+       "'wismer_luth' (Wismer & Luth 1974) = the empirical cone-index baselines "
+       "(docs/beyond.md); 'constant' / 'elliptic' name a deformation model directly",
+       KIND_CHOICES),
+])
 
 MODEL_PARAMETER_NAMES = tuple(PARAMETERS)
 
@@ -154,29 +123,6 @@ MODEL_PARAMETER_NAMES = tuple(PARAMETERS)
 def defaults() -> dict[str, Any]:
     """The paper's case as a flat ``{name: value}`` dict (a fresh copy)."""
     return {name: spec.default for name, spec in PARAMETERS.items()}
-
-
-def _check_one(spec: ParamSpec, value: Any) -> Any:
-    if spec.type is str:
-        if not isinstance(value, str) or value not in spec.choices:
-            raise ParameterError(
-                f"parameter {spec.name} = {value!r} is not allowed: {spec.range_text()}", spec.name)
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(
-            f"parameter {spec.name} = {value!r} must be a number in {spec.range_text()}", spec.name)
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParameterError(
-            f"parameter {spec.name} = {v} must be finite, in {spec.range_text()}", spec.name)
-    lo, hi = spec.min_value, spec.max_value
-    bad = (lo is not None and (v < lo or (v == lo and not spec.min_inclusive))) or (
-        hi is not None and (v > hi or (v == hi and not spec.max_inclusive)))
-    if bad:
-        raise ParameterError(
-            f"parameter {spec.name} = {v:g} is out of range: allowed {spec.range_text()}",
-            spec.name)
-    return v
 
 
 def validate(params: Mapping[str, Any], *, allow_unknown: bool = False) -> dict[str, Any]:
@@ -194,7 +140,7 @@ def validate(params: Mapping[str, Any], *, allow_unknown: bool = False) -> dict[
             if allow_unknown:
                 continue
             raise ParameterError(unknown_message(name), name)
-        out[name] = _check_one(spec, value)
+        out[name] = check_value(spec, value)
     if out["tyre.deflection_m"] >= out["tyre.section_height_m"]:
         raise ParameterError(
             f"parameter tyre.deflection_m = {out['tyre.deflection_m']:g} m must be less than "

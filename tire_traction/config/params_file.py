@@ -18,17 +18,18 @@ from typing import Any, Mapping
 
 from ..errors import ParameterError
 from .identify import IDENTIFY_PARAMETERS
-from .node import NODE_NAME, NODE_PARAMETERS
+from .node import NODE_NAME, NODE_PARAMETERS, ROS_PARAMETERS
 from .parameters import PARAMETERS, unknown_message
-from .params_yaml import check_names_once, key_lines, read_params_yaml, require_node_section
+from .params_yaml import (check_names_once, key_lines, node_sections, read_params_yaml,
+                          require_node_section)
 from .vehicle import VEHICLE_PARAMETERS
 
 __all__ = ["flatten", "load_params_file", "model_parameters_from_file", "read_params_yaml",
            "ROS_STANDARD_PARAMETERS", "vehicle_parameters_from_file", "NODE_FILE_NAMES",
-           "identify_parameters_from_file"]
+           "identify_parameters_from_file", "node_parameters_from_file", "parameter_line"]
 
 #: parameters every rclpy node has (accepted in a node params file)
-ROS_STANDARD_PARAMETERS = ("use_sim_time", "start_type_description_service")
+ROS_STANDARD_PARAMETERS = tuple(ROS_PARAMETERS)
 #: the non-model names a node params file may hold (node, vehicle and ROS-standard ones)
 NODE_FILE_NAMES = frozenset(NODE_PARAMETERS) | frozenset(VEHICLE_PARAMETERS) | frozenset(
     ROS_STANDARD_PARAMETERS) | frozenset(IDENTIFY_PARAMETERS)
@@ -88,6 +89,37 @@ def load_params_file(path: str | Path, node_name: str | None = None, *,
                     f"params file {path} line {line}: "
                     f"{unknown_message(name, list(PARAMETERS) + list(known or ()))}", name)
             found[name] = value
+    return found
+
+
+def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
+    """Every parameter a node params file sets, checked as the node checks them at start-up
+    (:func:`tire_traction.config.catalog.validate_parameters`: names, ROS types, ranges,
+    choices, each group's rules), in their canonical types.  The refusal is one
+    :class:`ParameterError` naming the parameter and, as the node's does, where its value is
+    (``(params file F line N)``).  ``tire-traction estimate`` and ``map`` read their
+    ``--params`` with it."""
+    from .catalog import validate_parameters
+    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    try:
+        return validate_parameters(found)
+    except ParameterError as exc:
+        line = parameter_line(path, exc.name) if exc.name else None
+        where = f" (params file {path} line {line})" if line is not None else ""
+        raise ParameterError(f"{exc}{where}", exc.name) from None
+
+
+def parameter_line(path: str | Path, name: str, node_name: str = NODE_NAME):
+    """The line of parameter ``name`` in params file ``path`` (its last setting in a section
+    that applies to node ``/node_name``), or None."""
+    data, doc = read_params_yaml(path)
+    lines = key_lines(doc)
+    found = None
+    for section in node_sections(data, f"/{node_name}"):
+        line = (lines.get((section, "ros__parameters", *name.split(".")))
+                or lines.get((section, "ros__parameters", name)))
+        if line is not None:
+            found = line
     return found
 
 

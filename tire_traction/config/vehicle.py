@@ -28,16 +28,15 @@ not measured).
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, Optional
 
 from ..errors import ParameterError
 from ..model.vehicle import AXLES, Axle, TractorModel, Vehicle
 from .node import DEFAULT_ROLLING_RADIUS_M
 from .parameters import PARAMETERS, to_si, validate, unknown_message
+from .spec import ParamSpec, check_value, spec_table
 
-__all__ = ["VehicleParamSpec", "VEHICLE_PARAMETERS", "VEHICLE_KINDS", "TYRE_FIELDS",
+__all__ = ["VEHICLE_PARAMETERS", "VEHICLE_KINDS", "TYRE_FIELDS",
            "vehicle_defaults", "validate_vehicle", "is_tractor", "axle_parameters",
            "to_vehicle", "build_tractor", "vehicle_yaml_lines", "DEFAULT_ROLLING_RADIUS_M"]
 
@@ -48,48 +47,19 @@ TYRE_FIELDS = tuple(n.split(".", 1)[1] for n in PARAMETERS
                     if n.startswith("tyre.") and n != "tyre.load_kn")
 
 
-@dataclass(frozen=True)
-class VehicleParamSpec:
-    """One vehicle parameter.  ``default`` None: unset (``inherits`` names where its value
-    comes from then).  ``type``: 'double', 'integer', 'bool', 'string' or 'string_array'."""
-
-    name: str
-    default: Any
-    type: str
-    unit: str
-    description: str
-    min_value: Optional[float] = None
-    max_value: Optional[float] = None
-    min_inclusive: bool = True
-    max_inclusive: bool = True
-    choices: tuple = field(default_factory=tuple)
-    read_only: bool = False
-    inherits: Optional[str] = None
-
-    def range_text(self) -> str:
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.min_value is None and self.max_value is None:
-            return ""
-        lo = "-inf" if self.min_value is None else f"{self.min_value:g}"
-        hi = "inf" if self.max_value is None else f"{self.max_value:g}"
-        lb = "[" if self.min_inclusive and self.min_value is not None else "("
-        rb = "]" if self.max_inclusive and self.max_value is not None else ")"
-        return f"{lb}{lo}, {hi}{rb} {self.unit}".rstrip()
-
-
 def _d(name, default, unit, text, lo=None, hi=None, lo_inc=True, hi_inc=True, inherits=None):
-    return VehicleParamSpec(name, None if default is None else float(default), "double", unit,
-                            text, lo, hi, lo_inc, hi_inc, inherits=inherits)
+    return ParamSpec(name, "double", None if default is None else float(default), unit, text,
+                     lo, hi, lo_inc, hi_inc, group=name.split(".", 1)[0], inherits=inherits)
 
 
 def _specs():
     out = [
-        VehicleParamSpec("vehicle.kind", "single_wheel", "string", "",
-                         "what is predicted: 'single_wheel' = one driven wheel at "
-                         "tyre.load_kn against the whole drawbar force (the paper's case); "
-                         "'tractor' = the tractor of the axle.* parameters (ASAE D497 "
-                         "method, docs/tractor.md)", choices=VEHICLE_KINDS, read_only=True),
+        ParamSpec("vehicle.kind", "string", "single_wheel", "",
+                  "what is predicted: 'single_wheel' = one driven wheel at "
+                  "tyre.load_kn against the whole drawbar force (the paper's case); "
+                  "'tractor' = the tractor of the axle.* parameters (ASAE D497 "
+                  "method, docs/tractor.md)", choices=VEHICLE_KINDS, live=False,
+                  group="vehicle"),
         _d("vehicle.wheelbase_m", 2.4, "m", "wheelbase L (weight transfer P h / L)",
            0.0, 20.0, lo_inc=False),
         _d("vehicle.hitch_height_m", 0.45, "m", "drawbar (hitch) height h above the ground "
@@ -97,12 +67,12 @@ def _specs():
         _d("vehicle.front_lead", 0.0, "-", "kinematic lead of the front axle: front "
            "theoretical speed / rear - 1 (front slip of a driven front axle whose wheel "
            "speeds are not measured: 1 - s_f = (1 - s_r)/(1 + lead))", -0.5, 0.5),
-        VehicleParamSpec("vehicle.weight_transfer", "measured", "string", "",
-                         "which pull moves the axle loads in the estimator: 'measured' = "
-                         "the drawbar force at the slip stamp (the predictions wait for it; "
-                         "without one, the fixed point); 'predicted' = the fixed point on "
-                         "the predicted pull (no drawbar force needed)",
-                         choices=("measured", "predicted")),
+        ParamSpec("vehicle.weight_transfer", "string", "measured", "",
+                  "which pull moves the axle loads in the estimator: 'measured' = "
+                  "the drawbar force at the slip stamp (the predictions wait for it; "
+                  "without one, the fixed point); 'predicted' = the fixed point on "
+                  "the predicted pull (no drawbar force needed)",
+                  choices=("measured", "predicted"), group="vehicle"),
     ]
     for axle, load, driven, wheels in (("front", 10.0, False, 2), ("rear", 23.5, True, 2)):
         p = f"axle.{axle}."
@@ -110,85 +80,39 @@ def _specs():
             _d(p + "static_load_kn", load, "kN", f"static load of the {axle} axle (all its "
                "wheels; the wheel load is the dynamic axle load over the wheels)",
                0.0, 1000.0, lo_inc=False),
-            VehicleParamSpec(p + "driven", driven, "bool", "",
-                             f"whether the {axle} axle is driven (2WD: rear only; MFWD / "
-                             "4WD: both)"),
-            VehicleParamSpec(p + "wheels", wheels, "integer", "",
-                             f"wheels on the {axle} axle (2; 4 with duals"
-                             + ("; 0 = no front axle on the ground" if axle == "front" else "")
-                             + ")", 0 if axle == "front" else 1, 8),
-            VehicleParamSpec(p + "joints", None, "string_array", "",
-                             f"JointState names of the {axle} axle's wheels (their mean "
-                             "speed is the axle's; unset or empty = not measured"
-                             + ("; required in tractor mode)" if axle == "rear" else ")"),
-                             read_only=True),
+            ParamSpec(p + "driven", "bool", driven, "",
+                      f"whether the {axle} axle is driven (2WD: rear only; MFWD / 4WD: both)",
+                      group="axle"),
+            ParamSpec(p + "wheels", "integer", wheels, "",
+                      f"wheels on the {axle} axle (2; 4 with duals"
+                      + ("; 0 = no front axle on the ground" if axle == "front" else "")
+                      + ")", 0 if axle == "front" else 1, 8, group="axle"),
+            ParamSpec(p + "joints", "string_array", None, "",
+                      f"JointState names of the {axle} axle's wheels (their mean speed is the "
+                      "axle's; unset or empty = not measured"
+                      + ("; required in tractor mode)" if axle == "rear" else ")"),
+                      live=False, group="axle", items="joint names"),
             _d(p + "rolling_radius_m", None, "m", f"rolling radius of the {axle} wheels "
                "(slip from their speed); unset = rolling_radius_m", 0.001, 10.0,
                inherits="rolling_radius_m"),
         ]
         for f in TYRE_FIELDS:
             base = PARAMETERS[f"tyre.{f}"]
-            out.append(VehicleParamSpec(
-                f"{p}tyre.{f}", None, "double", base.unit,
+            out.append(ParamSpec(
+                f"{p}tyre.{f}", "double", None, base.unit,
                 f"{axle} tyre: {base.description}; unset = tyre.{f}",
                 base.min_value, base.max_value, base.min_inclusive, base.max_inclusive,
-                inherits=f"tyre.{f}"))
-    return {s.name: s for s in out}
+                group="axle", inherits=f"tyre.{f}"))
+    return spec_table(out)
 
 
-#: name -> :class:`VehicleParamSpec`, in declaration order
-VEHICLE_PARAMETERS: Dict[str, VehicleParamSpec] = _specs()
+#: name -> :class:`~tire_traction.config.spec.ParamSpec`, in declaration order
+VEHICLE_PARAMETERS: Dict[str, ParamSpec] = _specs()
 
 
 def vehicle_defaults() -> Dict[str, Any]:
     """Every vehicle parameter with its default (``None``: unset)."""
     return {n: s.default for n, s in VEHICLE_PARAMETERS.items()}
-
-
-def _check(spec: VehicleParamSpec, v):
-    name = spec.name
-    if v is None:
-        if spec.default is not None:
-            raise ParameterError(f"parameter {name} must be set ({spec.type})", name)
-        return None
-    if spec.type == "string":
-        if not isinstance(v, str) or v not in spec.choices:
-            raise ParameterError(f"parameter {name} = {v!r} is not allowed: "
-                                 f"{spec.range_text()}", name)
-        return v
-    if spec.type == "bool":
-        if not isinstance(v, bool):
-            raise ParameterError(f"parameter {name} = {v!r} must be true or false", name)
-        return v
-    if spec.type == "string_array":
-        if isinstance(v, str):
-            v = [j.strip() for j in v.split(",")]
-        if not isinstance(v, (list, tuple)) or not all(isinstance(j, str) for j in v):
-            raise ParameterError(f"parameter {name} = {v!r} must be a list of joint names",
-                                 name)
-        v = tuple(j for j in (j.strip() for j in v) if j)
-        if len(set(v)) != len(v):
-            raise ParameterError(f"parameter {name} names a joint twice: {list(v)}", name)
-        return v
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ParameterError(f"parameter {name} = {v!r} must be a number in "
-                             f"{spec.range_text()}", name)
-    if spec.type == "integer":
-        if float(v) != int(v):
-            raise ParameterError(f"parameter {name} = {v!r} must be an integer in "
-                                 f"{spec.range_text()}", name)
-        v = int(v)
-    else:
-        v = float(v)
-        if not math.isfinite(v):
-            raise ParameterError(f"parameter {name} = {v} must be finite, in "
-                                 f"{spec.range_text()}", name)
-    lo, hi = spec.min_value, spec.max_value
-    if (lo is not None and (v < lo or (v == lo and not spec.min_inclusive))) or (
-            hi is not None and (v > hi or (v == hi and not spec.max_inclusive))):
-        raise ParameterError(f"parameter {name} = {v:g} is out of range: allowed "
-                             f"{spec.range_text()}", name)
-    return v
 
 
 def validate_vehicle(params: Mapping[str, Any], *, allow_unknown: bool = False
@@ -206,7 +130,7 @@ def validate_vehicle(params: Mapping[str, Any], *, allow_unknown: bool = False
             if allow_unknown:
                 continue
             raise ParameterError(unknown_message(name, list(VEHICLE_PARAMETERS)), name)
-        out[name] = _check(spec, value)
+        out[name] = check_value(spec, value)
     if out["vehicle.kind"] == "tractor" and not out["axle.rear.driven"]:
         raise ParameterError("parameter axle.rear.driven must be true in tractor mode (the "
                              "tractor's slip is the rear slip)", "axle.rear.driven")

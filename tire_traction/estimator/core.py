@@ -82,7 +82,8 @@ from ..analysis.slip import SlipStatus, slip_ratio
 from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
                       build_model, build_tractor, identify_defaults, identify_settings,
                       is_tractor, validate, validate_vehicle)
-from ..config.node import DEFAULT_ROLLING_RADIUS_M
+from ..config.node import DEFAULT_ROLLING_RADIUS_M, LIVE_NODE_PARAMETERS, node_values
+from ..config.spec import check_value
 from ..errors import ConfigurationError, ModelError, ParameterError, SignalError
 from ..model.vehicle import front_slip_from_lead
 from ..signals import WheelGroups, make_decoder
@@ -95,9 +96,6 @@ __all__ = ["EstimatorCore", "CoreSettings", "Proposal", "INPUTS", "LIVE_NODE_PAR
 #: input key -> signal
 _WHEEL, _GROUND, _FORCE = 0, 1, 2
 
-#: node parameters the core applies live (the others need a restart)
-LIVE_NODE_PARAMETERS = ("rolling_radius_m", "sync_tolerance_s", "smoothing_window",
-                        "stale_timeout_s", "interpolation_span_s")
 #: vehicle parameters that need a restart (the others apply live)
 READ_ONLY_VEHICLE_PARAMETERS = tuple(n for n, s in VEHICLE_PARAMETERS.items() if s.read_only)
 
@@ -134,7 +132,7 @@ class CoreSettings:
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> "CoreSettings":
         def g(name):
-            return p.get(name, NODE_PARAMETERS[name][0])
+            return p.get(name, NODE_PARAMETERS[name].default)
         joints = g("wheel_joint")
         joints = tuple(j.strip() for j in joints.split(",") if j.strip()) \
             if isinstance(joints, str) else tuple(joints)
@@ -333,20 +331,14 @@ class EstimatorCore:
         self._clock = clock or time.monotonic
         now = self._clock()
         self._since_prune = 0
-        self.params: Dict[str, Any] = {}
-        for name, (default, _text, _rng, _ro, choices) in NODE_PARAMETERS.items():
-            v = params.get(name, default)
-            if choices and v not in choices:
-                raise ConfigurationError(f"parameter {name} = {v!r} is not one of "
-                                         f"{', '.join(choices)}", name)
-            self.params[name] = v
-        self.settings = CoreSettings.from_params(self.params)
-        s = self.settings
         try:
+            self.params: Dict[str, Any] = node_values(params)   # type, range, choice
             self.vehicle_params = validate_vehicle(
                 {k: params[k] for k in VEHICLE_PARAMETERS if k in params})
         except ParameterError as exc:
             raise ConfigurationError(str(exc), exc.name) from None
+        self.settings = CoreSettings.from_params(self.params)
+        s = self.settings
         self.tractor_mode = is_tractor(self.vehicle_params)
         self.tractor = None
         topics = topics or {}
@@ -454,13 +446,7 @@ class EstimatorCore:
         model_changes = {k: v for k, v in changes.items() if k in PARAMETERS}
         for k, v in changes.items():
             if k in NODE_PARAMETERS:
-                _, _, rng, _, choices = NODE_PARAMETERS[k]
-                if choices and v not in choices:
-                    raise ParameterError(f"parameter {k} = {v!r} is not one of "
-                                         f"{', '.join(choices)}", k)
-                if rng and not (rng[0] <= v <= rng[1]):
-                    raise ParameterError(f"parameter {k} = {v!r} is out of range "
-                                         f"[{rng[0]}, {rng[1]}]", k)
+                check_value(NODE_PARAMETERS[k], v)       # type, range, choice
         vehicle_changes = {k: v for k, v in changes.items() if k in VEHICLE_PARAMETERS}
         vp = None
         if vehicle_changes:

@@ -152,7 +152,7 @@ def parse_cli(argv: List[str]):
 def _executor_from_args(argv: List[str]) -> str:
     """The 'executor' parameter as given by -p executor:=... (default 'events')."""
     from ..config.node import NODE_PARAMETERS
-    kind = NODE_PARAMETERS['executor'][0]
+    kind = NODE_PARAMETERS['executor'].default
     for i, a in enumerate(argv[:-1]):
         if a in ('-p', '--param') and argv[i + 1].startswith('executor:='):
             kind = argv[i + 1].split(':=', 1)[1].strip()

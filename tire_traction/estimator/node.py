@@ -53,14 +53,35 @@ def _type_refusal(name: str, value, expected) -> str:
             f'{_TYPE_WORDS.get(expected, str(expected))}')
 
 
-def _float_range(d, spec) -> None:
-    """A double parameter's descriptor range (the closed hull of ``spec``'s; strict bounds are
-    :func:`tire_traction.config.validate`'s) and its text."""
-    from rcl_interfaces.msg import FloatingPointRange
-    lo = -math.inf if spec.min_value is None else float(spec.min_value)
-    hi = math.inf if spec.max_value is None else float(spec.max_value)
-    d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-    d.additional_constraints = f'allowed {spec.range_text()}'
+def _descriptor(spec):
+    """The ``ParameterDescriptor`` of a :class:`~tire_traction.config.spec.ParamSpec`: its
+    type, description (with the unit), read-only unless live, the ROS range of a bounded
+    number (the closed hull of the spec's: strict ends are
+    :func:`~tire_traction.config.spec.check_value`'s) and what is allowed, in words."""
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                    ParameterType)
+    ros_type = {'double': ParameterType.PARAMETER_DOUBLE,
+                'integer': ParameterType.PARAMETER_INTEGER,
+                'bool': ParameterType.PARAMETER_BOOL, 'string': ParameterType.PARAMETER_STRING,
+                'string_array': ParameterType.PARAMETER_STRING_ARRAY}[spec.type]
+    unit = f' [{spec.unit}]' if spec.unit and spec.unit != '-' else ''
+    d = ParameterDescriptor(name=spec.name, description=spec.description + unit,
+                            type=ros_type, read_only=spec.read_only)
+    if spec.choices:
+        d.additional_constraints = spec.range_text()
+    elif spec.bounded:
+        lo = -math.inf if spec.min_value is None else spec.min_value
+        hi = math.inf if spec.max_value is None else spec.max_value
+        if spec.type == 'integer':
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+        d.additional_constraints = f'allowed {spec.range_text()}'
+    elif spec.type == 'string_array':
+        d.additional_constraints = f'a list of {spec.items}' + (
+            ' (or one comma-separated string)' if spec.comma_list else '')
+    return d
 
 
 class _Intake:
@@ -213,7 +234,7 @@ class TractionEstimator(Node):
     def _build(self) -> None:
         """Everything but the subscriptions: the model, vehicle and identification
         parameters, the publishers, the log, the core (the model solved)."""
-        from ..config import IDENTIFY_PARAMETERS, PARAMETERS, validate
+        from ..config import IDENTIFY_PARAMETERS, PARAMETERS
         from .core import EstimatorCore
         from .outputs import OUTPUTS
         from .session import Session
@@ -223,10 +244,7 @@ class TractionEstimator(Node):
         params = {n: self.get_parameter(n).value for n in names}
         params.update(self._vehicle_values())
         self._check_dependencies(params)
-        try:        # a value or a combination the model refuses: the node does not start
-            validate({k: params[k] for k in PARAMETERS})
-        except ParameterError as exc:
-            self._refuse(str(exc), exc.name)
+        self._validate_declared(params)
         self._out_qos = out_qos = self._output_qos()
         self.session = session = Session(params, self._inputs, namespace=self.get_namespace(),
                                          node_name=self.get_name(),
@@ -363,41 +381,6 @@ class TractionEstimator(Node):
             if w is not None and w.ok:
                 self.session.log_output(w, self._ch, key, self._out_qos)
 
-    def _declare_identify(self, overrides) -> None:
-        """``identify.*`` / ``advice.*`` (docs/identification.md §2).  ``identify.parameters``
-        is a string array: rclpy cannot type an empty ``[]`` default, so it is declared by
-        type and set to ``[]`` when no override gives it."""
-        from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-        from ..config import IDENTIFY_NODE_TABLE, IDENTIFY_PARAMETERS
-        for name, (default, text, rng, ro, _choices) in IDENTIFY_NODE_TABLE.items():
-            spec = IDENTIFY_PARAMETERS[name]
-            d = ParameterDescriptor(name=name, description=text, read_only=ro)
-            if spec.type is bool:
-                d.type = ParameterType.PARAMETER_BOOL
-                self._declare(name, default, d)
-            elif spec.type is list:
-                d.type = ParameterType.PARAMETER_STRING_ARRAY
-                d.additional_constraints = ('model parameter names (soil.cohesion_kpa, ...); '
-                                            "[] = the model's default fit")
-                p = overrides.get(name)
-                if p is not None and p.type_ != Parameter.Type.STRING_ARRAY:
-                    v = p.value
-                    v = ([x.strip() for x in v.split(',') if x.strip()]
-                         if isinstance(v, str) else [str(x) for x in (v or [])])
-                    overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
-                self._declare(name, Parameter.Type.STRING_ARRAY, d)
-                if name not in overrides:
-                    self.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY,
-                                                   list(default))])
-            else:
-                d.type = ParameterType.PARAMETER_DOUBLE
-                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
-                                                             to_value=float(rng[1]), step=0.0)]
-                d.additional_constraints = (f'allowed [{rng[0]:g}, {rng[1]:g}]'
-                                            + (f' {spec.unit}' if spec.unit != '-' else ''))
-                self._coerce_override(overrides, name, float)
-                self._declare(name, default, d, f'[{rng[0]:g}, {rng[1]:g}]')
-
     def finish(self) -> None:
         """The inputs end (the node stops): the online identifier closes its open pass and
         publishes (and logs) its last ``~/soil_estimate``; called once, before the log closes."""
@@ -426,97 +409,64 @@ class TractionEstimator(Node):
             self._refuse(f'parameter {name} = {given.value if given else value!r} is out of '
                          f'range{" " + allowed if allowed else ""}{reason}', name)
 
+    def _declare_specs(self, specs, overrides) -> None:
+        """Declare each parameter of ``specs`` (name -> ParamSpec) with its descriptor
+        (:func:`_descriptor`).  An unset default (``axle.*.tyre.*``, ``axle.*.joints``, ...:
+        rclpy's "not set") and an empty string array (``identify.parameters``: rclpy cannot
+        type ``[]``) are declared by type; the empty array is then set to ``[]`` unless an
+        override gives it.  An override's integer for a double is taken as the double, a
+        string for a comma-list string array as the list."""
+        for name, spec in specs.items():
+            d = _descriptor(spec)
+            if spec.type == 'double':
+                self._coerce_override(overrides, name, float)
+            elif spec.comma_list:
+                self._coerce_list_override(overrides, name)
+            value = spec.default_value()
+            by_type = value is None or value == []
+            self._declare(name, Parameter.Type(d.type) if by_type else value, d,
+                          spec.range_text(unit=False))
+            if value == [] and name not in overrides:
+                self.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
+
     def _declare_node(self) -> None:
         """The node's own parameters (:data:`NODE_PARAMETERS`: topics, types, QoS, log):
-        declared first, before the subscriptions, which they configure."""
-        from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                        ParameterType)
-        overrides = getattr(self, '_parameter_overrides', {})
-        for name, (default, text, rng, ro, choices) in NODE_PARAMETERS.items():
-            d = ParameterDescriptor(name=name, description=text, read_only=ro)
-            if isinstance(default, bool):
-                d.type = ParameterType.PARAMETER_BOOL
-            elif isinstance(default, int):
-                d.type = ParameterType.PARAMETER_INTEGER
-                if rng:
-                    d.integer_range = [IntegerRange(from_value=int(rng[0]),
-                                                    to_value=int(rng[1]), step=0)]
-            elif isinstance(default, float):
-                d.type = ParameterType.PARAMETER_DOUBLE
-                if rng:
-                    d.floating_point_range = [FloatingPointRange(
-                        from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
-                self._coerce_override(overrides, name, float)
-            else:
-                d.type = ParameterType.PARAMETER_STRING
-                if choices:
-                    d.additional_constraints = 'one of: ' + ', '.join(choices)
-            self._declare(name, default, d, f'[{rng[0]:g}, {rng[1]:g}]' if rng else '')
-            if choices and self.get_parameter(name).value not in choices:
-                self._refuse(f'parameter {name} = {self.get_parameter(name).value!r} is not '
-                             f'one of {", ".join(choices)}', name)
+        declared first, before the subscriptions, which they configure; a value outside its
+        choices is refused here (:func:`~tire_traction.config.spec.check_value`)."""
+        from ..config.spec import check_value
+        self._declare_specs(NODE_PARAMETERS, getattr(self, '_parameter_overrides', {}))
+        try:
+            for name, spec in NODE_PARAMETERS.items():
+                check_value(spec, self.get_parameter(name).value, strict=True)
+        except ParameterError as exc:
+            self._refuse(str(exc), exc.name)
 
     def _declare_model(self) -> None:
         """The model, vehicle and identification parameters; then any override that names
         no declared parameter is refused."""
-        from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-        from ..config import (IDENTIFY_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
-                              unknown_message)
+        from ..config import (ALL_PARAMETERS, IDENTIFY_PARAMETERS, PARAMETERS,
+                              VEHICLE_PARAMETERS, unknown_message)
         overrides = getattr(self, '_parameter_overrides', {})
-        for name, spec in PARAMETERS.items():
-            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
-                    else spec.description)
-            d = ParameterDescriptor(name=name, description=desc)
-            if spec.type is str:
-                d.type = ParameterType.PARAMETER_STRING
-                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
-            else:
-                d.type = ParameterType.PARAMETER_DOUBLE
-                _float_range(d, spec)
-                self._coerce_override(overrides, name, float)
-            self._declare(name, spec.default, d, spec.range_text())
-        self._declare_vehicle(overrides)
-        self._declare_identify(overrides)
+        for specs in (PARAMETERS, VEHICLE_PARAMETERS, IDENTIFY_PARAMETERS):
+            self._declare_specs(specs, overrides)
         # rclpy ignores overrides of undeclared parameters (a typo in a params file would go
         # unnoticed and the default would run): refuse to start, naming the parameter
         unknown = sorted(n for n in overrides if not self.has_parameter(n))
         if unknown:
-            known = (list(PARAMETERS) + list(NODE_PARAMETERS) + list(VEHICLE_PARAMETERS)
-                     + list(IDENTIFY_PARAMETERS))
-            parts = [unknown_message(n, known).replace('unknown parameter ', '')
+            parts = [unknown_message(n, list(ALL_PARAMETERS)).replace('unknown parameter ', '')
                      for n in unknown]
             self._refuse(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
                          f'{", ".join(parts)} for node {self.get_name()}', unknown[0])
 
-    def _declare_vehicle(self, overrides) -> None:
-        """The vehicle parameters (docs/tractor.md): unset ones (``axle.*.tyre.*``,
-        ``axle.*.rolling_radius_m``, ``axle.*.joints``) are declared with their type and no
-        value (rclpy's "not set")."""
-        from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
-                                        ParameterType)
-        from ..config import VEHICLE_PARAMETERS
-        types = {'double': (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
-                 'integer': (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
-                 'bool': (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
-                 'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
-                 'string_array': (ParameterType.PARAMETER_STRING_ARRAY,
-                                  Parameter.Type.STRING_ARRAY)}
-        for name, spec in VEHICLE_PARAMETERS.items():
-            desc = (f'{spec.description} [{spec.unit}]' if spec.unit and spec.unit != '-'
-                    else spec.description)
-            ros_type, py_type = types[spec.type]
-            d = ParameterDescriptor(name=name, description=desc, type=ros_type,
-                                    read_only=spec.read_only)
-            if spec.choices:
-                d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
-            elif spec.type == 'double':
-                _float_range(d, spec)
-                self._coerce_override(overrides, name, float)
-            elif spec.type == 'integer':
-                d.integer_range = [IntegerRange(from_value=int(spec.min_value),
-                                                to_value=int(spec.max_value), step=0)]
-            self._declare(name, py_type if spec.default is None else spec.default, d,
-                          '' if spec.choices else spec.range_text())
+    def _validate_declared(self, params) -> None:
+        """The declared values checked as ``tire-traction estimate`` checks a params file
+        (:func:`tire_traction.config.validate_parameters`: types, ranges, choices, the model's,
+        vehicle's and identification's rules): refused, the node does not start."""
+        from ..config import validate_parameters
+        try:
+            validate_parameters(params)
+        except ParameterError as exc:
+            self._refuse(str(exc), exc.name)
 
     def _vehicle_values(self) -> Dict[str, Any]:
         """The vehicle parameters that are set (unset ones are left out: they inherit)."""
@@ -562,10 +512,25 @@ class TractionEstimator(Node):
     @staticmethod
     def _coerce_override(overrides, name, typ) -> None:
         """A params file's ``k: 55`` (integer) for a double parameter is taken as 55.0."""
-        from rclpy.parameter import Parameter
         p = overrides.get(name)
         if p is not None and p.type_ == Parameter.Type.INTEGER:
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE, typ(p.value))
+
+    @staticmethod
+    def _coerce_list_override(overrides, name) -> None:
+        """``-p identify.parameters:=soil.k,soil.n`` (a string) for a comma-list string
+        array is taken as the list; so is any other list (its items as strings)."""
+        p = overrides.get(name)
+        if p is None or p.type_ == Parameter.Type.STRING_ARRAY:
+            return
+        v = p.value
+        if isinstance(v, str):
+            v = [x.strip() for x in v.split(',') if x.strip()]
+        elif isinstance(v, (list, tuple)) or v is None:
+            v = [str(x) for x in (v or [])]
+        else:
+            return                      # a number or a bool: refused as the wrong type
+        overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
 
     def _pget(self, name):
         return self.get_parameter(name).value
@@ -582,8 +547,8 @@ class TractionEstimator(Node):
         return out
 
     def _is_double(self, name: str) -> bool:
-        from ..config import VEHICLE_PARAMETERS
-        spec = VEHICLE_PARAMETERS.get(name)
+        from ..config import ALL_PARAMETERS
+        spec = ALL_PARAMETERS.get(name)
         if spec is not None:            # may be unset (no value to ask the type of)
             return spec.type == 'double'
         return self.get_parameter(name).type_ == Parameter.Type.DOUBLE

@@ -71,7 +71,7 @@ def resolve_name(name: str, namespace: str = "", node_name: str = NODE_NAME) -> 
 
 
 def _node_value(params: Mapping[str, Any], name: str):
-    return params.get(name, NODE_PARAMETERS[name][0])
+    return params.get(name, NODE_PARAMETERS[name].default)
 
 
 def input_topics(params: Mapping[str, Any], resolve: Callable[[str], str]) -> Dict[str, Topic]:

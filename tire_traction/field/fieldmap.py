@@ -52,7 +52,7 @@ def map_parameters(params: Mapping[str, Any]) -> Tuple[str, ...]:
 
 def _position_topic(params: Mapping[str, Any], namespace: str = "") -> str:
     from ..analysis.runs import resolve_topic
-    t = str(params.get("position_topic", NODE_PARAMETERS["position_topic"][0]) or "")
+    t = str(params.get("position_topic", NODE_PARAMETERS["position_topic"].default) or "")
     return resolve_topic(t, namespace) if t else ""
 
 
