@@ -327,3 +327,91 @@ def test_copy_of_open_log_reads_back_flushed(tmp_path):
                 got.append(m.log_time)
     assert got == list(range(10, 60))
     assert Path(w.mcap_path).stat().st_size > (tmp_path / 'cut.mcap').stat().st_size
+
+
+# ------------------------------------------------------------------ chunk_messages (reading)
+def _chunk(records: bytes, compression: str = 'zstd', crc: bool = True) -> Chunk:
+    """A Chunk record holding ``records`` (uncompressed), compressed with mcap's libraries."""
+    import lz4.frame
+    import zstandard
+    data = {'zstd': lambda b: zstandard.ZstdCompressor().compress(b),
+            'lz4': lz4.frame.compress, '': lambda b: b}[compression](records)
+    return Chunk(compression=compression, data=data, message_start_time=0,
+                 message_end_time=0, uncompressed_crc=zlib.crc32(records) if crc else 0,
+                 uncompressed_size=len(records))
+
+
+def _mcaps_messages(chunk, wanted=None):
+    """What mcap's breakup_chunk gives, as chunk_messages' three lists."""
+    from mcap.stream_reader import breakup_chunk
+    ms = [r for r in breakup_chunk(chunk, validate_crc=True)
+          if type(r) is Message and (wanted is None or r.channel_id in wanted)]
+    return [m.channel_id for m in ms], [m.log_time for m in ms], [m.data for m in ms]
+
+
+def _definitions() -> bytes:
+    from mcap.records import Channel, Schema
+    return (record_bytes(Schema(id=1, name=JS, encoding='ros2msg', data=b'float64 x')) +
+            record_bytes(Channel(id=2, topic='/wheel_speed', message_encoding='cdr',
+                                 schema_id=1, metadata={'a': 'b'})))
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', ''])
+@pytest.mark.parametrize('wanted', [None, {1, 3}, {2}, set()])
+def test_chunk_messages_gives_what_breakup_chunk_gives(compression, wanted):
+    """Message records of every size (empty data too) on three channels, log times out of
+    order, schemas and channels among them (as rosbags writes its first chunk): the split
+    equals mcap's breakup_chunk, field for field and in file order."""
+    from tire_traction.bagio.mcap_records import chunk_messages
+    msgs = _messages(500)
+    recs = [message_record(ch, lt, data, pt, sequence=i)
+            for i, (ch, data, lt, pt) in enumerate(msgs)]
+    recs = _definitions() + b''.join(recs[:100]) + _definitions() + b''.join(recs[100:])
+    chunk = _chunk(recs, compression)
+    got = chunk_messages(chunk, wanted)
+    assert got is not None
+    assert got == _mcaps_messages(chunk, wanted)
+    if wanted is None:
+        assert len(got[0]) == 500 and got[2][0] == msgs[0][1]
+
+
+def test_chunk_messages_of_an_empty_chunk():
+    from tire_traction.bagio.mcap_records import chunk_messages
+    assert chunk_messages(_chunk(b'')) == ([], [], [])
+
+
+@pytest.mark.parametrize('tail, why', [
+    (record_bytes(DataEnd(data_section_crc=7)), 'a record type a chunk does not hold'),
+    (message_record(1, 5, b'abcdef', 5)[:-3], 'a Message cut by the end of the chunk'),
+    (b'\x05\x03', 'a record header cut by the end'),
+    (b'\x05' + (5).to_bytes(8, 'little') + b'\x01\x00\x00\x00\x00' +
+     message_record(1, 5, b'abcdef' * 9, 5), 'a Message shorter than its fixed fields'),
+    (b'\x04' + (40).to_bytes(8, 'little') + bytes(40) + message_record(1, 5, b'abc', 5),
+     'a Channel whose fields do not fill its length'),
+])
+def test_chunk_messages_leaves_irregular_chunks_to_breakup_chunk(tail, why):
+    """None (the reader then takes breakup_chunk's word for the chunk) for anything but a
+    plain run of well-formed records."""
+    from tire_traction.bagio.mcap_records import chunk_messages
+    recs = b''.join(message_record(ch, lt, data, pt) for ch, data, lt, pt in _messages(20))
+    assert chunk_messages(_chunk(recs + tail, crc=False)) is None, why
+
+
+def test_chunk_messages_raises_as_mcap_for_a_damaged_chunk():
+    """A CRC that does not match and data that does not decompress raise what
+    breakup_chunk raises (the reader skips the chunk and says so)."""
+    from mcap.stream_reader import CRCValidationError, breakup_chunk
+
+    from tire_traction.bagio.mcap_records import chunk_messages
+    recs = b''.join(message_record(ch, lt, data, pt) for ch, data, lt, pt in _messages(50))
+    bad_crc = _chunk(recs)
+    bad_crc.uncompressed_crc ^= 1
+    cut = _chunk(recs)
+    cut.data = cut.data[:len(cut.data) // 2]
+    for chunk in (bad_crc, cut):
+        with pytest.raises(Exception) as theirs:
+            breakup_chunk(chunk, validate_crc=True)
+        with pytest.raises(type(theirs.value)):
+            chunk_messages(chunk)
+    with pytest.raises(CRCValidationError):
+        chunk_messages(bad_crc)

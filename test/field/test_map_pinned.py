@@ -1,11 +1,12 @@
 """The map of the bundled field run is pinned: the content of ``map.geojson`` and
-``map.mcap`` and what the estimation core gave the map (``collect_bag``: every estimate's
-slip, prediction, measured pull and efficiency, every position) hash to what the code
-before the speed-up of issue 23 (main at 5342c3a) computed, so a faster read or render
-cannot change what the map says.  The bag's absolute path (it appears in the summary) is
-replaced by ``BAG`` before hashing, so the digests do not depend on where the tree lives.
-Regenerate (only for an intended change of the map) with
-``python test/field/test_map_pinned.py``."""
+``map.mcap``, the pixels of ``map.png`` (size, mode and every RGBA value, decoded with
+Pillow: the file's bytes may differ, e.g. by its zlib level) and what the estimation core
+gave the map (``collect_bag``: every estimate's slip, prediction, measured pull and
+efficiency, every position, the passes) hash to what the code before the speed-up of issue
+23 (main at 5342c3a) computed, so a faster read or render cannot change what the map says.
+The bag's absolute path (it appears in the summary) is replaced by ``BAG`` before hashing,
+so the digests do not depend on where the tree lives.  Regenerate (only for an intended
+change of the map) with ``python test/field/test_map_pinned.py``."""
 import hashlib
 import json
 import sys
@@ -22,6 +23,7 @@ PINNED = {
     'collect': 'd7a5c057c8ea333d45c95f577887733c187ec2e2e2ca49c2042150ead3d5ae17',
     'geojson': 'aec07eed493af75224d70d7236eb82a47f90af337641020f752e16fcc355b261',
     'mcap': '8a639fab5e18c2b7cc11b8bb95ca2c15208cafcfb19b134b454664c2db72f8c1',
+    'png_pixels': '539f38d3dedced0c58a0c9a28921508b6b48e3de5dc8cd061585b82ea896c08a',
 }
 
 
@@ -57,7 +59,11 @@ def map_digests(out: Path) -> dict:
                                      channel.topic, channel.message_encoding, msg.log_time,
                                      msg.publish_time, msg.sequence,
                                      msg.data.replace(bag, b'BAG').decode()]))
-    return {'geojson': _h(geo), 'mcap': _h('\n'.join(parts).encode())}
+    from PIL import Image
+    with Image.open(out / 'map.png') as im:
+        png = f'{im.size} {im.mode} {_h(im.tobytes())}'
+    return {'geojson': _h(geo), 'mcap': _h('\n'.join(parts).encode()), 'png_pixels': _h(
+        png.encode())}
 
 
 @pytest.fixture(scope='module')

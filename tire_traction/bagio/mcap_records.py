@@ -31,6 +31,13 @@ summary offsets, the Footer (with the summary CRC) and the closing magic.
 (``add_message``, ``flush``, ``finish``): the measured alternative (``BagWriter(encoder='mcap')``).
 
 Not thread-safe: one thread writes (the BagWriter's writer thread, under its lock).
+
+Reading: :func:`chunk_messages` splits a chunk's records (what the reader,
+:mod:`tire_traction.bagio.reader`, does for every chunk it reads) with one precompiled
+``struct`` per record instead of mcap's ``breakup_chunk`` (a ``ReadDataStream``, a
+``Message`` dataclass and five reads per message); decompression and CRC check are mcap's own
+(``get_chunk_data_stream``), and any chunk that is not a plain run of well-formed Message
+records is left to ``breakup_chunk``, so what is read, and every error, stays mcap's.
 """
 
 from __future__ import annotations
@@ -48,7 +55,8 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, M
                           Statistics, SummaryOffset)
 
 __all__ = ['MAGIC', 'MESSAGE_HEADER', 'MESSAGE_INDEX_HEADER', 'COMPRESSIONS', 'message_record',
-           'message_index_record', 'record_bytes', 'RecordWriter', 'LibraryWriter']
+           'message_index_record', 'record_bytes', 'RecordWriter', 'LibraryWriter',
+           'chunk_messages']
 
 MAGIC = b'\x89MCAP0\r\n'
 #: Message record up to its data: opcode, record length, channel id, sequence, log time,
@@ -59,6 +67,11 @@ MESSAGE_INDEX_HEADER = struct.Struct('<BQHI')
 _OP_MESSAGE = int(Opcode.MESSAGE)
 _OP_MESSAGE_INDEX = int(Opcode.MESSAGE_INDEX)
 _MSG_FIXED = MESSAGE_HEADER.size - 9        # 22: the record's fields before the data
+#: Message record up to its log time (what the reader needs of it): opcode, record length,
+#: channel id, sequence, log time
+_MESSAGE_PREFIX = struct.Struct('<BQHIQ')
+#: the other records a chunk may hold (breakup_chunk parses them; the reader skips them)
+_IN_CHUNK_DEFINITIONS = {int(Opcode.SCHEMA): Schema, int(Opcode.CHANNEL): Channel}
 COMPRESSIONS = ('zstd', 'lz4', 'none')
 
 
@@ -83,6 +96,61 @@ def message_index_record(channel_id: int, flat: List[int]) -> bytes:
     if sys.byteorder != 'little':   # pragma: no cover
         a.byteswap()
     return MESSAGE_INDEX_HEADER.pack(_OP_MESSAGE_INDEX, 6 + n, channel_id, n) + a.tobytes()
+
+
+def chunk_messages(chunk: Chunk, wanted=None):
+    """The Message records of ``chunk`` (an ``mcap.records.Chunk``) as three lists in file
+    order, ``(channel ids, log times [ns], data)``, of the channels in ``wanted`` (a set of
+    ids; None: every channel) -- what ``breakup_chunk(chunk, validate_crc=True)`` gives, its
+    Message records' fields.  Decompression and the CRC check are mcap's
+    (``get_chunk_data_stream``: the same exceptions for a damaged chunk).  None when the
+    chunk holds anything but well-formed Message records (a Schema, Channel or unknown
+    record, a record cut by the chunk's end, a Message shorter than its fixed fields): the
+    caller then uses ``breakup_chunk``, which decides what such a chunk holds."""
+    from mcap.stream_reader import get_chunk_data_stream
+    stream, n = get_chunk_data_stream(chunk, validate_crc=True)
+    buf = stream.read(n) if n else b''
+    unpack = _MESSAGE_PREFIX.unpack_from
+    fixed = _MESSAGE_PREFIX.size               # 23
+    op_message = _OP_MESSAGE
+    ids: List[int] = []
+    times: List[int] = []
+    datas: List[bytes] = []
+    pos = 0
+    while pos < n:
+        if pos + fixed > n:
+            return None
+        op, length, cid, _, log_time = unpack(buf, pos)
+        end = pos + 9 + length
+        if end > n:
+            return None
+        if op == op_message and length >= _MSG_FIXED:
+            if wanted is None or cid in wanted:
+                ids.append(cid)
+                times.append(log_time)
+                datas.append(buf[pos + 31:end])
+        elif op in _IN_CHUNK_DEFINITIONS:
+            if not _definition_fits(op, buf[pos + 9:end]):
+                return None
+        else:
+            return None
+        pos = end
+    return ids, times, datas
+
+
+def _definition_fits(op: int, body: bytes) -> bool:
+    """Whether a Schema / Channel record body parses (mcap's ``Schema.read`` /
+    ``Channel.read``) to exactly its length: then ``breakup_chunk``, which reads it
+    unbounded, reads the same bytes and goes on where this split goes on."""
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    stream = ReadDataStream(BytesIO(body))
+    try:
+        _IN_CHUNK_DEFINITIONS[op].read(stream)
+    except Exception:
+        return False
+    return stream.count == len(body)
 
 
 def _compressor(name: str):

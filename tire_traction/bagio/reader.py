@@ -486,18 +486,32 @@ class _McapFile:
                 yield from _merge(sources)
 
     def _chunk_messages(self, f, c: _ChunkRef, ids) -> List[RawMessage]:
+        """The chunk's messages on the channels ``ids``, sorted by log time (stable: file
+        order among equal ones); a chunk that fails (read, decompression, CRC, records) is
+        skipped and said.  The records are split by :func:`.mcap_records.chunk_messages`
+        (mcap's ``breakup_chunk`` for a chunk it leaves to it)."""
         from mcap.data_stream import ReadDataStream
         from mcap.records import Chunk, Message
         from mcap.stream_reader import breakup_chunk
+
+        from .mcap_records import chunk_messages
+        ch = self.channels
         try:
             f.seek(c.offset + 9)
-            recs = breakup_chunk(Chunk.read(ReadDataStream(f)), validate_crc=True)
+            chunk = Chunk.read(ReadDataStream(f))
+            split = chunk_messages(chunk, ids)
+            if split is None:
+                recs = breakup_chunk(chunk, validate_crc=True)
         except Exception as exc:
             self._damaged_chunk(c.offset, exc)
             return []
-        ch = self.channels
-        out = [RawMessage(ch[r.channel_id][0], ch[r.channel_id][1], r.log_time, r.data)
-               for r in recs if type(r) is Message and r.channel_id in ids]
+        if split is None:
+            out = [RawMessage(ch[r.channel_id][0], ch[r.channel_id][1], r.log_time, r.data)
+                   for r in recs if type(r) is Message and r.channel_id in ids]
+        else:
+            names = {cid: ch[cid][:2] for cid in set(split[0])}
+            new = tuple.__new__
+            out = [new(RawMessage, names[cid] + (t, data)) for cid, t, data in zip(*split)]
         out.sort(key=_LOG_TIME)                  # stable: file order among equal log times
         return out
 

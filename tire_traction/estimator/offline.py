@@ -10,7 +10,9 @@ every ``diagnostics_period_s`` of log time.
 """
 from __future__ import annotations
 
+import bisect
 import heapq
+import itertools
 import math
 import struct
 from dataclasses import dataclass, field
@@ -99,28 +101,78 @@ def _inputs(bag, namespace: str, p: Dict[str, Any]):
     return inputs
 
 
+#: messages read per batch by :func:`_stamp_batches`
+_BATCH = 4096
+
+
+def _stamp_batches(bag, topics, horizon: int, late: list, bar=None):
+    """``bag``'s messages on ``topics`` as ``(stamp, log, seq, topic, data)`` in header-stamp
+    order (a reorder buffer of ``horizon`` [ns]), yielded as lists; ``late[0]`` counts those
+    that came later than the buffer could reorder.
+
+    The rule is a heap: after each message, everything stamped more than ``horizon`` before
+    the newest stamp is released in (stamp, log time, read order).  Read in batches of
+    :data:`_BATCH`, a batch none of whose messages is late releases the same messages in the
+    same order when it is sorted in with what waits and cut at the horizon (a message
+    released before a later one of the batch is never greater than it, or that one would be
+    late); a batch with a late message goes through the heap message by message."""
+    heap: list = []                   # waiting: a heap (sorted after a batch without late)
+    seq = 0
+    newest = None
+    stamp_of = _stamp_of
+    it = iter(bag.messages(list(topics)))
+    while True:
+        batch = list(itertools.islice(it, _BATCH))
+        if not batch:
+            break
+        items = [(stamp_of(m.data, m.log_time_ns), m.log_time_ns, seq + i, m.topic, m.data)
+                 for i, m in enumerate(batch)]
+        seq += len(items)
+        if bar is not None:
+            bar.update(len(items))
+        top = newest
+        in_order = True
+        for x in items:
+            st = x[0]
+            if top is None or st > top:
+                top = st
+            elif st < top - horizon:
+                in_order = False
+                break
+        if in_order:
+            newest = top
+            heap.extend(items)
+            heap.sort()
+            cut = bisect.bisect_left(heap, (newest - horizon,))
+            if cut:
+                yield heap[:cut]
+                del heap[:cut]
+            continue
+        out = []
+        for x in items:
+            st = x[0]
+            if newest is not None and st < newest - horizon:
+                late[0] += 1
+            newest = st if newest is None else max(newest, st)
+            heapq.heappush(heap, x)
+            while heap and heap[0][0] < newest - horizon:
+                out.append(heapq.heappop(heap))
+        if out:
+            yield out
+    heap.sort()
+    if heap:
+        yield heap
+
+
 def _stamp_ordered(bag, topics, feed, horizon: int, bar=None) -> int:
     """Hand ``bag``'s messages on ``topics`` to ``feed((stamp, log, seq, topic, data))`` in
-    header-stamp order (a reorder buffer of ``horizon`` [ns]); the number that came later
-    than the buffer could reorder."""
-    heap: list = []
-    seq = 0
-    late = 0
-    newest = None
-    for m in bag.messages(list(topics)):
-        st = _stamp_of(m.data, m.log_time_ns)
-        if newest is not None and st < newest - horizon:
-            late += 1
-        newest = st if newest is None else max(newest, st)
-        heapq.heappush(heap, (st, m.log_time_ns, seq, m.topic, m.data))
-        seq += 1
-        while heap and heap[0][0] < newest - horizon:
-            feed(heapq.heappop(heap))
-        if bar is not None and not seq & 1023:
-            bar.update(1024)
-    while heap:
-        feed(heapq.heappop(heap))
-    return late
+    header-stamp order (:func:`_stamp_batches`); the number that came later than the buffer
+    could reorder."""
+    late = [0]
+    for batch in _stamp_batches(bag, topics, horizon, late, bar):
+        for item in batch:
+            feed(item)
+    return late[0]
 
 
 def _handlers(session, core) -> Dict[str, tuple]:
@@ -309,15 +361,7 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
             inner(sig, t, v, rx)
         core._dispatch = dispatch
         handlers = _handlers(session, core)
-        n = [0]
-
-        def feed(item):
-            _, log_ns, _, topic, data = item
-            clock_s[0] = log_ns * 1e-9
-            handlers[topic][1](data, log_ns)
-            n[0] += 1
-            if not n[0] & 8191:
-                seg.process()
+        handle = {topic: h[1] for topic, h in handlers.items()}
 
         bar = None
         if progress:
@@ -325,11 +369,25 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
             bar = tqdm(total=sum((bag.topics[t].count or 0) for t in handlers), unit="msg",
                        unit_scale=True, desc=f"map {Path(str(bag_path)).name}", leave=False,
                        mininterval=0.5)
+        late = [0]
+        n = 0                               # messages fed; the segmenter runs every 8192
         try:
-            late = _stamp_ordered(bag, handlers, feed, int(reorder_horizon_s * 1e9), bar)
+            for batch in _stamp_batches(bag, handlers, int(reorder_horizon_s * 1e9), late,
+                                        bar):
+                i = 0
+                while i < len(batch):
+                    j = min(len(batch), i + 8192 - (n & 8191))
+                    for _, log_ns, _, topic, data in batch[i:j]:
+                        clock_s[0] = log_ns * 1e-9
+                        handle[topic](data, log_ns)
+                    n += j - i
+                    i = j
+                    if not n & 8191:
+                        seg.process()
         finally:
             if bar is not None:
                 bar.close()
+        late = late[0]
         seg.process()
         try:
             out.segmentation = seg.finish()

@@ -122,9 +122,9 @@ def _nice(length: float) -> float:
 
 def _png(fmap, path: Path) -> None:
     import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib import cm, colors
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
     from ..config import PARAMETERS
@@ -159,7 +159,9 @@ def _png(fmap, path: Path) -> None:
     height = y_hi - y_lo
     fig_w = 10.0
     fig_h = max(3.5, min(12.0, 0.8 * fig_w * height / width + 1.8))
-    fig, ax = plt.subplots(figsize=(fig_w, fig_h))
+    fig = Figure(figsize=(fig_w, fig_h))
+    FigureCanvasAgg(fig)                # Agg, without pyplot (no figure manager, no GUI)
+    ax = fig.subplots()
     for c in cells:
         x, y = c.easting_m - e0, c.northing_m - n0
         sv = c.soil[name]
@@ -213,5 +215,7 @@ def _png(fmap, path: Path) -> None:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
                   frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
+    # (tight_layout leaves a placeholder layout engine, for which savefig would draw the
+    # whole figure once more before drawing it for the file)
+    fig.set_layout_engine(None)
+    fig.savefig(path, dpi=110, format="png", pil_kwargs={"compress_level": 3})
