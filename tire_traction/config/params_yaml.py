@@ -18,11 +18,29 @@ __all__ = ["read_params_yaml", "key_lines", "section_matches", "node_sections",
            "require_node_section", "check_names_once"]
 
 
+#: plain scalars that are numbers as rcl's params parser reads them (strtol / strtod): an
+#: integer (decimal, 0x hex, 0 octal) or a float, with or without a point (``1e3``), and the
+#: YAML infinities and NaN; not YAML 1.1's ``1_000`` or sexagesimal ``1:30`` (strings to rcl)
+_INT = r"^[-+]?(?:0x[0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)$"
+_FLOAT = (r"^(?:[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+          r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$")
+
+
 def _loader():
-    """A SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+    """A SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last) and
+    types numbers as rcl does (:data:`_INT`, :data:`_FLOAT`), so a params file's values are
+    the node's."""
+    import re
+
     import yaml
 
+    number_tags = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+
     class _Loader(yaml.SafeLoader):
+        yaml_implicit_resolvers = {
+            ch: [(tag, rx) for tag, rx in rs if tag not in number_tags]
+            for ch, rs in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
         def construct_mapping(self, node, deep=False):
             seen = {}
             for knode, _vnode in node.value:
@@ -36,6 +54,9 @@ def _loader():
                         None, None, f"duplicate key {key!r} (first on line {first})",
                         knode.start_mark)
             return super().construct_mapping(node, deep)
+    for tag, rx, first in ((number_tags[0], _INT, "-+0123456789"),
+                           (number_tags[1], _FLOAT, "-+0123456789.")):
+        _Loader.add_implicit_resolver(tag, re.compile(rx), list(first))
     return _Loader
 
 

@@ -519,7 +519,8 @@ class TractionEstimator(Node):
     @staticmethod
     def _coerce_list_override(overrides, name) -> None:
         """``-p identify.parameters:=soil.k,soil.n`` (a string) for a comma-list string
-        array is taken as the list; so is any other list (its items as strings)."""
+        array is taken as the list; so is any other list (its items as strings).  An empty
+        one (``[]``, which rcl gives untyped) is the default's ``[]``: the override goes."""
         p = overrides.get(name)
         if p is None or p.type_ == Parameter.Type.STRING_ARRAY:
             return
@@ -530,7 +531,10 @@ class TractionEstimator(Node):
             v = [str(x) for x in (v or [])]
         else:
             return                      # a number or a bool: refused as the wrong type
-        overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
+        if v:
+            overrides[name] = Parameter(name, Parameter.Type.STRING_ARRAY, v)
+        else:
+            del overrides[name]
 
     def _pget(self, name):
         return self.get_parameter(name).value

@@ -1,0 +1,128 @@
+"""The node and ``tire-traction estimate`` accept and refuse the same params files (issue 22).
+
+Each file below goes through the node's start-up (in-process: an rclpy context initialised
+with ``--ros-args --params-file FILE``, so rcl's own YAML parser types the values, then
+``TractionEstimator``) and through ``tire-traction estimate`` (PyYAML, the same
+``config.validate_parameters``).  Both must give the same verdict and, for a refusal, name
+the same parameter; estimate's refusal also says the file and the line, as the node's
+``refusal_line`` does (``where_set``)."""
+import re
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.context import Context  # noqa: E402
+
+from helpers.bags import run_bag  # noqa: E402
+from tire_traction.cli import estimate  # noqa: E402
+from tire_traction.errors import ConfigurationError  # noqa: E402
+from tire_traction.estimator.main import where_set  # noqa: E402
+from tire_traction.estimator.node import TractionEstimator  # noqa: E402
+
+#: (case, the lines under ros__parameters, the parameter refused or None: accepted)
+CASES = [
+    ('a model value', ['soil.k: 60.0'], None),
+    ('an integer for a double', ['soil.k: 60', 'sync_tolerance_s: 0'], None),
+    ('node values', ['rolling_radius_m: 0.8', 'smoothing_window: 3', "frame_id: 'base'",
+                     'qos_reliability: reliable'], None),
+    ('identify names as one string', ['identify.parameters: soil.cohesion_kpa'], None),
+    ('identify names as a list', ['identify.parameters: [soil.cohesion_kpa, soil.n]'], None),
+    ('axle joints as a list', ['axle.rear.joints: [rear_left, rear_right]'], None),
+    ('use_sim_time', ['use_sim_time: false'], None),
+    ('YAML 1.1 booleans', ['log_enabled: yes', 'advice.enabled: off'], None),
+    ('an empty list', ['identify.parameters: []'], None),
+    ('an empty joint list', ['axle.front.joints: []'], None),
+    ('digits with underscores', ['soil.k: 1_000'], 'soil.k'),
+    ('sexagesimal', ['smoothing_window: 1:30'], 'smoothing_window'),
+    ('an empty string', ["frame_id: ''", "position_topic: ''"], None),
+    ('an exponent without a point', ['soil.k: 1e3'], None),
+    ('nested keys', ['soil:', '  k: 50.0', 'vehicle:', '  wheelbase_m: 2.5'], None),
+    ('smoothing window 0', ['smoothing_window: 0'], 'smoothing_window'),
+    ('negative sync tolerance', ['sync_tolerance_s: -1.0'], 'sync_tolerance_s'),
+    ('negative integer sync tolerance', ['sync_tolerance_s: -1'], 'sync_tolerance_s'),
+    ('axle joints as a string', ['axle.rear.joints: rear_left'], 'axle.rear.joints'),
+    ('a float for an integer', ['smoothing_window: 2.0'], 'smoothing_window'),
+    ('a float for the wheel count', ['axle.front.wheels: 2.0'], 'axle.front.wheels'),
+    ('zero QoS depth', ['qos_depth: 0'], 'qos_depth'),
+    ('a node choice', ['wheel_speed_type: bogus'], 'wheel_speed_type'),
+    ('a model choice', ['model.kind: bogus'], 'model.kind'),
+    ('an exclusive bound', ['soil.k: 0.0'], 'soil.k'),
+    ('NaN', ['soil.k: .nan'], 'soil.k'),
+    ('infinity', ['stale_timeout_s: .inf'], 'stale_timeout_s'),
+    ('a string for a double', ['soil.k: abc'], 'soil.k'),
+    ('below the node range', ['rolling_radius_m: 0.0005'], 'rolling_radius_m'),
+    ('an integer for a string', ['frame_id: 5'], 'frame_id'),
+    ('an integer for a bool', ['advice.enabled: 1'], 'advice.enabled'),
+    ('use_sim_time not a bool', ['use_sim_time: maybe'], 'use_sim_time'),
+    ('a combination', ['tyre.deflection_m: 0.4'], 'tyre.deflection_m'),
+    ('identify an unknown name', ['identify.parameters: [soil.cohesion]'],
+     'identify.parameters'),
+    ('identify out of range', ['identify.window_s: 10.0'], 'identify.window_s'),
+    ('an unknown name', ['soil.bogus: 1.0'], 'soil.bogus'),
+    ('tractor, rear not driven', ['vehicle.kind: tractor', 'axle.rear.driven: false',
+                                  'axle.rear.joints: [a, b]'], 'axle.rear.driven'),
+    ('tractor without rear joints', ['vehicle.kind: tractor'], 'axle.rear.joints'),
+    ('a joint on both axles', ['axle.front.joints: [a]', 'axle.rear.joints: [a, b]'],
+     'axle.front.joints'),
+]
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    d = tmp_path_factory.mktemp('bag')
+    run_bag(d, name='small', passes=[(12, 2500, 0.1, 1.8)])
+    return d / 'small'
+
+
+def _write(tmp_path, lines):
+    f = tmp_path / 'params.yaml'
+    f.write_text('/**:\n  ros__parameters:\n' + ''.join(f'    {ln}\n' for ln in lines))
+    return f
+
+
+def _node_verdict(f, tmp_path):
+    """None when the node starts with the file, else the parameter its refusal names."""
+    ctx = Context()
+    argv = ['estimator', '--ros-args', '--params-file', str(f), '-p',
+            'log_enabled:=false', '-p', f'log_dir:={tmp_path / "logs"}']
+    rclpy.init(context=ctx, args=argv)
+    try:
+        try:
+            node = TractionEstimator(context=ctx, start_parameter_services=False)
+        except ConfigurationError as exc:
+            return exc.name, str(exc), argv
+        node.destroy_node()
+        return None, '', argv
+    finally:
+        ctx.try_shutdown()
+
+
+def _named(line):
+    """The parameter a refusal line names first."""
+    m = re.search(r"parameters? '?([A-Za-z_][\w.]*)'?", line)
+    return m.group(1) if m else None
+
+
+@pytest.mark.parametrize('case, lines, refused', CASES, ids=[c[0] for c in CASES])
+def test_node_and_estimate_agree_on_a_params_file(ros_env, tmp_path, capfd, bag, case, lines,
+                                                  refused):
+    f = _write(tmp_path, lines)
+    got_node, node_msg, argv = _node_verdict(f, tmp_path)
+    out = tmp_path / 'est'
+    rc = estimate.main([str(bag), '--params', str(f), '--out', str(out), '--quiet'])
+    err = capfd.readouterr().err.strip().splitlines()
+    param_refusal = [e for e in err if e.startswith('tire-traction estimate: error: parameters:')]
+    if refused is None:
+        assert got_node is None, (case, node_msg)
+        assert not param_refusal, (case, err)
+        assert rc == 0, (case, err)
+        return
+    assert got_node == refused, (case, got_node, node_msg)
+    assert rc == 2 and len(err) == 1 and param_refusal, (case, err)
+    line = param_refusal[0]
+    named = _named(line.split('parameters: ', 1)[1])
+    assert (named or refused) == refused and refused in line, (case, line, node_msg)
+    assert not out.exists()
+    src = where_set(refused, argv)          # what the node's refusal line says it came from
+    if src.startswith('params file'):
+        assert src in line, (case, line, src)
