@@ -255,3 +255,28 @@ def test_node_and_estimate_log_the_same_channels_for_the_same_parameters(ros, tm
                         ('/t1/fix', 'sensor_msgs/msg/NavSatFix')]
     assert statuses and all(s.name.startswith(f'/t1/{NODE}: ') and s.hardware_id == f'/t1/{NODE}'
                             for s in statuses)
+
+
+class _Log:
+    def __init__(self, ok=True, error=None, dropped=0):
+        self.ok, self.error, self.dropped = ok, error, dropped
+        self.path, self.message_count, self.pending = '/logs/run_1', 42, 3
+
+
+@pytest.mark.parametrize('writer, level, message', [
+    (None, 0, 'logging disabled (log_enabled is false)'),
+    (_Log(), 0, 'logging'),
+    (_Log(dropped=7), 1, '7 log record(s) dropped: disk slower than the input'),
+    (_Log(ok=False, error='No space left on device', dropped=7), 2,
+     'logging stopped: No space left on device'),
+    (_Log(ok=False), 2, 'logging stopped')])
+def test_log_status_levels_and_values(writer, level, message):
+    from tire_traction.estimator.session import log_status
+    st = log_status(writer)
+    assert (st.name, st.level, st.message) == ('logging', level, message)
+    want = [('path', ''), ('messages', 0), ('queued', 0), ('dropped', 0)] if writer is None \
+        else [('path', '/logs/run_1'), ('messages', 42), ('queued', 3),
+              ('dropped', writer.dropped)]
+    if writer is not None and writer.error:
+        want.append(('error', writer.error))
+    assert st.values == want

@@ -27,7 +27,7 @@ from rclpy.parameter import Parameter
 
 from ..config.node import NODE_NAME, NODE_PARAMETERS
 from ..errors import ConfigurationError, ModelError, ParameterError
-from .session import LogChannels, input_topics
+from .session import LogChannels, input_topics, log_status
 
 __all__ = ['TractionEstimator', 'ConfigurationError', 'NODE_NAME', 'NODE_PARAMETERS',
            'make_executor']
@@ -82,6 +82,24 @@ def _descriptor(spec):
         d.additional_constraints = f'a list of {spec.items}' + (
             ' (or one comma-separated string)' if spec.comma_list else '')
     return d
+
+
+def _sim_time_refusal(exc: Exception) -> Optional[ConfigurationError]:
+    """rclpy's ``ParameterException`` for a ``use_sim_time`` of the wrong type (its
+    ``TimeSource`` declares it while the node is created) as a :class:`ConfigurationError`
+    naming the parameter, the value and the type expected; None for any other exception."""
+    from rclpy.exceptions import ParameterException
+    if not isinstance(exc, ParameterException):
+        return None
+    import re
+    m = re.match(r"Trying to set parameter '([^']*)' to '(.*)' of type '(\w+)', "
+                 r"expecting type '(\w+)'", str(exc))
+    if m is None:
+        return ConfigurationError(f'parameter {str(exc)}')
+    name, value, given, want = m.groups()
+    words = {t.name: w for t, w in _TYPE_WORDS.items()}
+    return ConfigurationError(f'parameter {name} = {value!r} is {words.get(given, given)}, '
+                              f'expected {words.get(want, want)}', name)
 
 
 class _Intake:
@@ -164,19 +182,10 @@ class TractionEstimator(Node):
         try:
             super().__init__(NODE_NAME, start_parameter_services=False, **kwargs)
         except Exception as exc:     # use_sim_time of the wrong type: rclpy's TimeSource
-            from rclpy.exceptions import ParameterException
-            if not isinstance(exc, ParameterException):
+            refusal = _sim_time_refusal(exc)
+            if refusal is None:
                 raise
-            import re
-            m = re.match(r"Trying to set parameter '([^']*)' to '(.*)' of type '(\w+)', "
-                         r"expecting type '(\w+)'", str(exc))
-            if m is None:
-                raise ConfigurationError(f'parameter {str(exc)}') from None
-            name, value, given, want = m.groups()
-            words = {t.name: w for t, w in _TYPE_WORDS.items()}
-            raise ConfigurationError(
-                f'parameter {name} = {value!r} is {words.get(given, given)}, expected '
-                f'{words.get(want, want)}', name) from None
+            raise refusal from None
         self._own_rejection = False
         self._pending = None
         self._writer = None
@@ -202,11 +211,16 @@ class TractionEstimator(Node):
                 self._intake.stop()
                 self._intake = None
             raise
-        # callbacks: parameter services and callbacks, diagnostics timer, clock jumps
+        # callbacks: a parameter change is coerced (pre-set), validated and solved by the
+        # core (on-set: nothing applied yet) and applied (post-set), as in ros2/demos'
+        # set_parameters_callback.py; then the diagnostics timer and the clock-jump watch
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         if services:
             from rclpy.parameter_service import ParameterService
             self._parameter_service = ParameterService(self)
-        self._start_callbacks()
+        self._start_timers()
 
     def _subscribe(self) -> None:
         """The input subscriptions (raw CDR), first, with the intake queue as callback."""
@@ -341,13 +355,9 @@ class TractionEstimator(Node):
                         break
                     queue.append((key, got[0], now()))
 
-    def _start_callbacks(self) -> None:
-        """The parameter callbacks, the diagnostics timer, the clock-jump watch."""
+    def _start_timers(self) -> None:
+        """The diagnostics timer (steady clock), the clock-jump watch, the info line."""
         core, w = self.core, self._writer
-        self.add_pre_set_parameters_callback(self._coerce_parameters)
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
-
         from rclpy.clock import Clock, ClockType
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(float(self._pget('diagnostics_period_s')),
@@ -712,32 +722,10 @@ class TractionEstimator(Node):
         return super().destroy_node()
 
     # ------------------------------------------------------------------ diagnostics
-    def _logging_status(self):
-        from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
-        w = self._writer
-        if w is not None and w.error:
-            level, msg = LEVEL_ERROR, f'logging stopped: {w.error}'
-        elif w is not None and w.ok:
-            level, msg = LEVEL_OK, 'logging'
-        elif w is None:
-            level, msg = LEVEL_OK, 'logging disabled (log_enabled is false)'
-        else:
-            level, msg = LEVEL_ERROR, 'logging stopped'
-        vals = [('path', w.path if w is not None else ''),
-                ('messages', w.message_count if w is not None else 0),
-                ('queued', w.pending if w is not None else 0),
-                ('dropped', w.dropped if w is not None else 0)]
-        if w is not None and w.dropped and level == LEVEL_OK:
-            level, msg = LEVEL_WARN, (f'{w.dropped} log record(s) dropped: disk slower than '
-                                      'the input')
-        if w is not None and w.error:
-            vals.append(('error', w.error))
-        return Status('logging', level, msg, vals)
-
     def _diagnostics_cdr(self):
         """``(DiagnosticArray CDR, stamp [ns])``: the core's statuses and the log's, now."""
         stamp = self._clock.now().nanoseconds
-        statuses = self.core.statuses() + [self._logging_status()]
+        statuses = self.core.statuses() + [log_status(self._writer)]
         return self.session.diagnostics_cdr(statuses, stamp), stamp
 
     def diagnostics(self):

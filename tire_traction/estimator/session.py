@@ -31,10 +31,11 @@ from typing import Any, Callable, Dict, List, Mapping, Optional
 from ..config.node import NODE_NAME, NODE_PARAMETERS
 from ..signals.types import DIAGNOSTIC_ARRAY, NAV_SAT_FIX
 from .inputs import INPUTS, input_types
-from .outputs import OUTPUTS, diagnostic_array_packer, make_emitters, make_packers, outputs_for
+from .outputs import (LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, OUTPUTS, Status,
+                      diagnostic_array_packer, make_emitters, make_packers, outputs_for)
 
-__all__ = ["Topic", "LogChannels", "Session", "input_topics", "resolve_name", "LIVE_FEATURES",
-           "DIAGNOSTICS_TOPIC"]
+__all__ = ["Topic", "LogChannels", "Session", "input_topics", "resolve_name", "log_status",
+           "LIVE_FEATURES", "DIAGNOSTICS_TOPIC"]
 
 #: the optional outputs a live parameter change can enable after the start (identify.enabled,
 #: advice.enabled); their emitters look up publisher and log channel when they emit
@@ -203,6 +204,32 @@ class Session:
         (:class:`~tire_traction.estimator.outputs.Status`), stamped ``stamp_ns``, each named
         ``<fqn>: <name>`` with the node's fully qualified name as hardware id."""
         return self._pack_diag(stamp_ns, statuses)
+
+
+def log_status(writer) -> Status:
+    """The ``logging`` diagnostic status of a live log (a
+    :class:`~tire_traction.bagio.writer.BagWriter`, or None: ``log_enabled`` is false): OK
+    while it writes, WARN once records were dropped (the disk slower than the input), ERROR
+    once it stopped; values path, messages, queued, dropped (and the error)."""
+    w = writer
+    if w is not None and w.error:
+        level, msg = LEVEL_ERROR, f"logging stopped: {w.error}"
+    elif w is not None and w.ok:
+        level, msg = LEVEL_OK, "logging"
+    elif w is None:
+        level, msg = LEVEL_OK, "logging disabled (log_enabled is false)"
+    else:
+        level, msg = LEVEL_ERROR, "logging stopped"
+    vals = [("path", w.path if w is not None else ""),
+            ("messages", w.message_count if w is not None else 0),
+            ("queued", w.pending if w is not None else 0),
+            ("dropped", w.dropped if w is not None else 0)]
+    if w is not None and w.dropped and level == LEVEL_OK:
+        level, msg = LEVEL_WARN, (f"{w.dropped} log record(s) dropped: disk slower than "
+                                  "the input")
+    if w is not None and w.error:
+        vals.append(("error", w.error))
+    return Status("logging", level, msg, vals)
 
 
 def _late_emitter(key, pack, publish, log, channels):
