@@ -4,18 +4,33 @@ handlers go in before rclpy, numpy or the package's config are imported)."""
 import subprocess
 import sys
 
+import pytest
+
 from tire_traction.estimator.main import (node_fqn, params_files, parse_cli, refusal_line,
                                           where_set)
 from tire_traction.errors import ConfigurationError
 
 
+def _loaded_after(module, prefixes):
+    code = (f'import sys, {module}; '
+            f'print(sorted(k for k in sys.modules if k.startswith({tuple(prefixes)!r})))')
+    return subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
 def test_importing_main_loads_no_rclpy_numpy_or_config():
-    code = ('import sys, tire_traction.estimator.main as m; '
-            'print(sorted(k for k in sys.modules if k.split(".")[0] in ("rclpy", "numpy") '
-            'or k.startswith("tire_traction.config")))')
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    assert out == '[]'
+    assert _loaded_after('tire_traction.estimator.main',
+                         ('rclpy', 'numpy', 'tire_traction.config')) == '[]'
+
+
+def test_importing_the_node_loads_only_what_the_subscriptions_need():
+    """What the node's module imports is what its first step (declare the node parameters,
+    subscribe) needs: not numpy, the model, the core, the outputs, the bag writer."""
+    pytest.importorskip('rclpy')
+    assert _loaded_after('tire_traction.estimator.node', (
+        'numpy', 'scipy', 'tire_traction.model', 'tire_traction.estimator.core',
+        'tire_traction.estimator.outputs', 'tire_traction.bagio', 'tire_traction.analysis',
+        'dataclasses', 'argparse')) == '[]'
 
 
 def test_node_fqn_follows_the_namespace_and_name_remaps_for_this_node_only():

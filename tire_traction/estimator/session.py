@@ -20,19 +20,17 @@ The node (:class:`~tire_traction.estimator.node.TractionEstimator`) adapts it to
 to a bag writer; so the two logs of the same inputs have the same topics, types, channel
 order and output bytes (test/estimator/test_live_equals_offline.py).
 
-This module is light (no model, no rclpy): the node reads its input topics from here
-(:func:`input_topics`) before anything else is imported (docs/node.md, "Start-up").
+This module is light (no model, no rclpy, not even :mod:`.outputs` until a :class:`Session`
+is built): the node reads its input topics from here (:func:`input_topics`) before anything
+else is imported (docs/node.md, "Start-up").
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional
+from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional
 
 from ..config.node import NODE_NAME, NODE_PARAMETERS
 from ..signals.types import DIAGNOSTIC_ARRAY, NAV_SAT_FIX
 from .inputs import INPUTS, input_types
-from .outputs import (LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, OUTPUTS, Status,
-                      diagnostic_array_packer, make_emitters, make_packers, outputs_for)
 
 __all__ = ["Topic", "LogChannels", "Session", "input_topics", "resolve_name", "log_status",
            "LIVE_FEATURES", "DIAGNOSTICS_TOPIC"]
@@ -43,8 +41,7 @@ LIVE_FEATURES = ("identify", "advice")
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
 
-@dataclass(frozen=True)
-class Topic:
+class Topic(NamedTuple):
     """One topic of a run: the key the core knows it by, the resolved name, the type."""
 
     key: str                #: 'wheel_speed', ..., 'slip', ... (OUTPUTS keys)
@@ -52,13 +49,14 @@ class Topic:
     msgtype: str            #: e.g. 'geometry_msgs/msg/Vector3Stamped'
 
 
-@dataclass
 class LogChannels:
-    """The channel ids of a run's log (-1 or absent: not logged)."""
+    """The channel ids of a run's log: ``inputs`` (input key -> channel), ``outputs``
+    (output key -> channel), ``diagnostics`` (-1 or absent: not logged)."""
 
-    inputs: Dict[str, int] = field(default_factory=dict)     #: input key -> channel
-    outputs: Dict[str, int] = field(default_factory=dict)    #: output key -> channel
-    diagnostics: int = -1
+    def __init__(self) -> None:
+        self.inputs: Dict[str, int] = {}
+        self.outputs: Dict[str, int] = {}
+        self.diagnostics = -1
 
 
 def resolve_name(name: str, namespace: str = "", node_name: str = NODE_NAME) -> str:
@@ -118,6 +116,7 @@ class Session:
                  *, namespace: str = "", node_name: str = NODE_NAME,
                  resolve: Optional[Callable[[str], str]] = None):
         from ..config import is_tractor
+        from .outputs import diagnostic_array_packer
         self.params = params
         ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
         #: the node's fully qualified name: the diagnostics' prefix and hardware id
@@ -135,7 +134,9 @@ class Session:
     # ------------------------------------------------------------------ topics
     def enable(self, params: Mapping[str, Any]) -> List[str]:
         """Add the outputs ``params`` enable (a live ``identify.enabled`` / ``advice.enabled``
-        change) to :attr:`outputs`; the keys added, in :data:`OUTPUTS` order."""
+        change) to :attr:`outputs`; the keys added, in
+        :data:`~tire_traction.estimator.outputs.OUTPUTS` order."""
+        from .outputs import outputs_for
         new = []
         for key, spec in outputs_for(self.tractor, features(params, self.inputs)).items():
             if key not in self.outputs:
@@ -182,6 +183,7 @@ class Session:
         One per output of :attr:`outputs`, bound now; ``live``: also one per output of
         :data:`LIVE_FEATURES` not enabled yet, which looks ``publish`` and
         ``channels.outputs`` up when it emits (a few per minute)."""
+        from .outputs import OUTPUTS, make_emitters, make_packers
         channels = channels if channels is not None else LogChannels()
         packers = make_packers(self.frame_id)
         late = [k for k, o in OUTPUTS.items() if live and o.feature in LIVE_FEATURES]
@@ -206,11 +208,13 @@ class Session:
         return self._pack_diag(stamp_ns, statuses)
 
 
-def log_status(writer) -> Status:
+def log_status(writer):
     """The ``logging`` diagnostic status of a live log (a
     :class:`~tire_traction.bagio.writer.BagWriter`, or None: ``log_enabled`` is false): OK
     while it writes, WARN once records were dropped (the disk slower than the input), ERROR
-    once it stopped; values path, messages, queued, dropped (and the error)."""
+    once it stopped; values path, messages, queued, dropped (and the error).  A
+    :class:`~tire_traction.estimator.outputs.Status`."""
+    from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
     w = writer
     if w is not None and w.error:
         level, msg = LEVEL_ERROR, f"logging stopped: {w.error}"
