@@ -6,7 +6,8 @@
   player (``playback.player``) import rclpy or ROS message packages;
 * bagio is storage only (no signals, analysis, estimator);
 * no library module imports a CLI module;
-* no import cycle between modules.
+* no import cycle between modules;
+* no module imports another's private (``_``) name.
 """
 import ast
 from pathlib import Path
@@ -136,21 +137,26 @@ def test_no_library_module_imports_a_cli_module():
             assert not [d for d in _internal(deps) if _layer(d) == 'cli'], mod
 
 
+def _import_froms(mod):
+    """Every ``from X import ...`` statement of module ``mod`` (any depth) with X absolute."""
+    path = MODULES[mod]
+    base = mod.split('.')[:-1] if path.name != '__init__.py' else mod.split('.')
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            yield node, ('.'.join(base[:len(base) - node.level + 1]
+                                  + ([node.module] if node.module else []))
+                         if node.level else node.module)
+
+
 def test_cli_modules_share_helpers_only_through_common():
     """A CLI module takes from another CLI module only its entry point (``main`` / ``run``,
     e.g. the demo running replay); shared argument and report helpers live in
     ``cli.common`` (issue 11: calibrate used replay as a library)."""
     bad = []
-    for mod, path in MODULES.items():
+    for mod in MODULES:
         if _layer(mod) != 'cli':
             continue
-        base = mod.split('.')[:-1] if path.name != '__init__.py' else mod.split('.')
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if not isinstance(node, ast.ImportFrom):
-                continue
-            src = ('.'.join(base[:len(base) - node.level + 1] + ([node.module] if node.module
-                                                                  else []))
-                   if node.level else node.module)
+        for node, src in _import_froms(mod):
             if _layer(src) != 'cli' or src in ('tire_traction.cli', 'tire_traction.cli.common'):
                 continue
             names = {a.name for a in node.names} - {'main', 'run'}
@@ -199,3 +205,19 @@ def test_every_module_is_in_a_layer():
     for mod in MODULES:
         layer = _layer(mod)
         assert layer == '' or layer in ALLOWED, f'{mod}: layer {layer!r} is not in ALLOWED'
+
+
+def test_no_module_imports_a_private_name_of_another():
+    """``from .calibration import _fit`` (issue 22): a name with a leading underscore is its
+    module's own; what another module needs is public (named, documented) or moved.  Every
+    ``from X import _y`` inside the package, at any depth, whose X is a module of the
+    package (importing a public name under a private alias is fine)."""
+    bad = []
+    for mod in MODULES:
+        for node, src in _import_froms(mod):
+            if not _internal({src}):
+                continue
+            for a in node.names:
+                if a.name.startswith('_') and not a.name.startswith('__'):
+                    bad.append(f'{mod}:{node.lineno} imports {a.name} from {src}')
+    assert not bad, bad

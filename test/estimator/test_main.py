@@ -30,7 +30,7 @@ def test_importing_the_node_loads_only_what_the_subscriptions_need():
     assert _loaded_after('tire_traction.estimator.node', (
         'numpy', 'scipy', 'tire_traction.model', 'tire_traction.estimator.core',
         'tire_traction.estimator.outputs', 'tire_traction.bagio', 'tire_traction.analysis',
-        'argparse')) == '[]'
+        'dataclasses', 'argparse')) == '[]'
 
 
 def test_node_fqn_follows_the_namespace_and_name_remaps_for_this_node_only():

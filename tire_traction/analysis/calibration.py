@@ -62,7 +62,7 @@ from .segmentation import SegmentationConfig
 __all__ = ["CalibrationPoint", "FittedParameter", "CalibrationResult", "CalibrationError",
            "PLAUSIBLE_BOUNDS", "DEFAULT_FIT", "calibrate", "parameter_bounds", "read_points",
            "write_params_yaml", "format_result", "Predictor", "FitAssessment", "assess_fit",
-           "TractorPredictor", "segmentation_points"]
+           "TractorPredictor", "segmentation_points", "fit_least_squares"]
 
 #: bounds [paper units] tightened from PARAMETERS to plausible agricultural soil values
 #: (Wong, *Theory of Ground Vehicles*, ch. 2 soil tables: c up to ~70 kPa, phi ~10-45 deg,
@@ -320,8 +320,13 @@ class FitProblem:
         return r if idx is None else r[idx]
 
 
-def _fit(problem, x0, lo, hi, scale, idx=None):
-    """least_squares in scaled variables x = theta / scale."""
+def fit_least_squares(problem, x0, lo, hi, scale, idx=None):
+    """The bounded weighted least-squares fit of calibrate (and of the online identifier's
+    fallback): scipy's ``least_squares`` (trust-region reflective) on
+    ``problem.residuals(theta, idx)`` in the scaled variables x = theta / scale, from
+    ``x0``, within [``lo``, ``hi``] (paper units, arrays like ``scale``).  ``idx``: the points
+    kept (leave-one-pass-out), None = all.  Returns scipy's ``OptimizeResult`` (``x`` scaled:
+    theta = ``x * scale``)."""
     def fun(x):
         return problem.residuals(x * scale, idx)
     res = optimize.least_squares(fun, x0 / scale, bounds=(lo / scale, hi / scale),
@@ -501,7 +506,7 @@ def calibrate(points, params: Mapping[str, Any] | None = None, model: str = "ell
                             f"[{lo[names.index(nm)]:g}, {hi[names.index(nm)]:g}]; "
                             f"started from {b:g}")
 
-    res = _fit(problem, theta0, lo, hi, scale)
+    res = fit_least_squares(problem, theta0, lo, hi, scale)
     theta = np.clip(res.x * scale, lo, hi)
     if not res.success:
         warnings.append(f"least squares did not converge: {res.message}")
@@ -528,7 +533,7 @@ def calibrate(points, params: Mapping[str, Any] | None = None, model: str = "ell
             x_full = theta / scale
             for i in range(m):
                 keep = np.flatnonzero(np.arange(m) != i)
-                ri = _fit(problem, x_full * scale, lo, hi, scale, idx=keep)
+                ri = fit_least_squares(problem, x_full * scale, lo, hi, scale, idx=keep)
                 th_i = np.clip(ri.x * scale, lo, hi)
                 pred_cv[i] = problem.predict(th_i, slip=slip[i:i + 1])[0]
             cv = _metrics(pred_cv, data, se, n)

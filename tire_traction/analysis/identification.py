@@ -62,8 +62,8 @@ from ..config import PARAMETERS, IdentifySettings, identify_settings, to_si, val
 from ..errors import (AnalysisError, CalibrationError, ModelError, ParameterError,
                       SegmentationError)
 from .advice import SlipOptimum, optimal_slip
-from .calibration import DEFAULT_FIT, FitProblem, Predictor, assess_fit, parameter_bounds
-from .calibration import _fit as _trf_fit
+from .calibration import (DEFAULT_FIT, FitProblem, Predictor, assess_fit, fit_least_squares,
+                          parameter_bounds)
 from .segmentation import (FORCE, GROUND, TORQUE, WHEEL, PassResult, SegmentationConfig,
                            StreamingSegmenter)
 
@@ -187,7 +187,7 @@ def _lm(problem, x0, lo, hi, scale):
                                                 maxfev=400)
     if ier in (1, 2, 3, 4):
         return np.clip(np.clip(x, lo_s, hi_s) * scale, lo, hi), True, str(msg)
-    res = _trf_fit(problem, x0, lo, hi, scale)
+    res = fit_least_squares(problem, x0, lo, hi, scale)
     return np.clip(res.x * scale, lo, hi), bool(res.success), str(res.message)
 
 

@@ -10,13 +10,13 @@ specs come the node's declarations and descriptors, the checks of a value
 (:func:`range_text`), ``tire-traction params`` and docs/node.md's parameter tables
 (:mod:`tire_traction.config.catalog`).
 
-Light on purpose (the standard library only): the node imports it before it subscribes.
+Light on purpose (the standard library only; a NamedTuple, not a dataclass: no
+``dataclasses``/``inspect`` import): the node imports it before it subscribes.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Iterable, Optional
+from typing import Any, Iterable, NamedTuple, Optional
 
 from ..errors import ParameterError
 
@@ -39,9 +39,8 @@ _PY_TYPES = {"double": float, "integer": int, "bool": bool, "string": str,
              "string_array": tuple}
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One parameter.
+class ParamSpec(NamedTuple):
+    """One parameter (immutable; build tables with :func:`spec_table`, which checks it).
 
     ``type`` is one of :data:`TYPES`.  ``default`` ``None`` means *unset* (the parameter
     inherits ``inherits`` then; the node declares it by type, without a value).  ``unit`` is
@@ -68,12 +67,6 @@ class ParamSpec:
     inherits: Optional[str] = None
     items: str = "strings"
     comma_list: bool = False
-
-    def __post_init__(self):
-        if self.type not in TYPES:
-            raise ValueError(f"{self.name}: type {self.type!r} is not one of {TYPES}")
-        if self.group not in GROUPS:
-            raise ValueError(f"{self.name}: group {self.group!r} is not one of {list(GROUPS)}")
 
     @property
     def read_only(self) -> bool:
@@ -198,10 +191,15 @@ def check_value(spec: ParamSpec, value, *, strict: bool = False):
 
 
 def spec_table(specs: Iterable[ParamSpec]) -> dict:
-    """``{name: spec}`` in the given order; a name given twice is a ValueError."""
+    """``{name: spec}`` in the given order; a name given twice, a type not in :data:`TYPES`
+    or a group not in :data:`GROUPS` is a ValueError."""
     out: dict = {}
     for s in specs:
         if s.name in out:
             raise ValueError(f"parameter {s.name} specified twice")
+        if s.type not in TYPES:
+            raise ValueError(f"{s.name}: type {s.type!r} is not one of {TYPES}")
+        if s.group not in GROUPS:
+            raise ValueError(f"{s.name}: group {s.group!r} is not one of {list(GROUPS)}")
         out[s.name] = s
     return out

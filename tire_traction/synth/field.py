@@ -35,7 +35,7 @@ import numpy as np
 
 from ..config import build_model, defaults, validate
 from .plowing import JOINT_NAME, ROLLING_RADIUS_M, START_NS
-from .soil_runs import _ar1
+from .noise import ar1_noise
 
 __all__ = ["build_run", "write_bag", "FIELD_E0", "FIELD_N0", "UTM_EPSG", "ZONE_WEST",
            "ZONE_EAST", "ZONE_BOUNDARY_M", "STRIP_LENGTH_M", "STRIP_SPACING_M", "STRIPS",
@@ -186,9 +186,9 @@ def build_run(seed: int = 2323) -> dict:
     # wheel (encoder, 50 Hz): omega = v / (r (1 - s)); effort = the zone's torque
     tw = grid(RATES_HZ["wheel"])
     v_w, s_w, ramp_w, zone_w, _, _, _, _ = profile(tw)
-    s_noise = _ar1(rng, tw.size, 1 / RATES_HZ["wheel"], 1.5, 0.012)
+    s_noise = ar1_noise(rng, tw.size, 1 / RATES_HZ["wheel"], 1.5, 0.012)
     s_act = np.clip(s_w + np.where(v_w > 0, s_noise, 0.0), 0.0, 0.6)
-    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / RATES_HZ["wheel"], 3.0, 0.015))
+    v_fine = v_w * (1 + ar1_noise(rng, tw.size, 1 / RATES_HZ["wheel"], 3.0, 0.015))
     om = np.where(v_w > 0, v_fine / (r * (1 - s_act)), 0.0) \
         * (1 + rng.normal(0, 0.004, tw.size))
     pos = np.concatenate(([0.0], np.cumsum(0.5 * (om[1:] + om[:-1]) * np.diff(tw))))
@@ -209,8 +209,8 @@ def build_run(seed: int = 2323) -> dict:
         m = zone_f == z
         pull[m] = np.asarray(mod.net_traction(s_f[m]), dtype=float)
     pull *= ramp_f
-    fluct = 1 + _ar1(rng, tf.size, 1 / RATES_HZ["force"], 0.6, 0.08) \
-        + _ar1(rng, tf.size, 1 / RATES_HZ["force"], 1.5, 0.12)
+    fluct = 1 + ar1_noise(rng, tf.size, 1 / RATES_HZ["force"], 0.6, 0.08) \
+        + ar1_noise(rng, tf.size, 1 / RATES_HZ["force"], 1.5, 0.12)
     f = pull * fluct + rng.normal(0, 35.0, tf.size)
     # GNSS (10 Hz): the true antenna track + RTK noise; velocity in ENU
     tg = grid(RATES_HZ["gnss"])

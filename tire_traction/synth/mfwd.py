@@ -44,7 +44,7 @@ from ..config import build_tractor, defaults
 from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..model.vehicle import front_slip_from_lead
 from .bagfile import TOPICS, write_run_bag
-from .plowing import _ar1
+from .noise import ar1_noise
 
 __all__ = ["TRUE_MODEL_PARAMETERS", "TRUE_VEHICLE_PARAMETERS", "JOINTS", "PASS_SLIPS",
            "SEED", "RATES_HZ", "TOPICS", "true_tractor", "build_run", "write_bag"]
@@ -165,10 +165,10 @@ def build_run(seed: int = SEED, soil=None, slips=PASS_SLIPS, rates=None):
     # the rear slip on the wheel time base (50 Hz): target + soil variability while working
     tw = grid(rate["wheel"])
     v_w, s_w, work_w = targets(tw)
-    s_r = np.clip(s_w + work_w * _ar1(rng, tw.size, 1 / rate["wheel"], 1.5, 0.008),
+    s_r = np.clip(s_w + work_w * ar1_noise(rng, tw.size, 1 / rate["wheel"], 1.5, 0.008),
                   0.0, 0.6)
     s_f = front_slip_from_lead(s_r, v_.front_lead)
-    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / rate["wheel"], 3.0, 0.01))
+    v_fine = v_w * (1 + ar1_noise(rng, tw.size, 1 / rate["wheel"], 3.0, 0.01))
     om_r = v_fine / (r_r * (1 - s_r))
     om_f = v_fine / (r_f * (1 - s_f))
     vel = np.empty((tw.size, 4))
@@ -196,7 +196,7 @@ def build_run(seed: int = SEED, soil=None, slips=PASS_SLIPS, rates=None):
     tf = grid(rate["force"])
     work_f = np.interp(tf, tw, work_w)
     p_true = np.interp(tf, tw, pull_w) * (work_f > 0)
-    f = p_true * (1 + _ar1(rng, tf.size, 1 / rate["force"], 0.6, 0.04)) \
+    f = p_true * (1 + ar1_noise(rng, tf.size, 1 / rate["force"], 0.6, 0.04)) \
         + rng.normal(0, 40.0, tf.size)
 
     to_ns = lambda x: START_NS + np.round(x * 1e9).astype(np.int64)

@@ -36,6 +36,7 @@ from ..analysis.segmentation import (SegmentationConfig, clean_series, detect_pa
 from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..model.paper import TABLE2 as _PAPER_TABLE2
 from .bagfile import recorder_qos, write_run_bag
+from .noise import ar1_noise
 
 __all__ = ['TABLE2', 'ROLLING_RADIUS_M', 'JOINT_NAME', 'build_run', 'write_bag']
 
@@ -46,19 +47,6 @@ JOINT_NAME = 'rear_left_wheel_joint'
 N_WINDOWS = 9
 START_NS = 1_400_000_000 * 1_000_000_000   # arbitrary epoch (2014-05-13 16:53:20 UTC)
 RATES_HZ = {'force': 50.0, 'wheel': 50.0, 'ground': 20.0}
-
-
-def _ar1(rng, n, dt, tau, sigma):
-    """AR(1) (discretised Ornstein–Uhlenbeck) noise, stationary std ``sigma``."""
-    if n == 0:
-        return np.zeros(0)
-    a = math.exp(-dt / tau)
-    e = rng.standard_normal(n) * sigma * math.sqrt(1 - a * a)
-    out = np.empty(n)
-    out[0] = rng.standard_normal() * sigma
-    for i in range(1, n):
-        out[i] = a * out[i - 1] + e[i]
-    return out
 
 
 def _profile(seed):
@@ -129,20 +117,20 @@ def build_run(seed=650, force_rate_hz=None):
     # ground speed (radar, 20 Hz)
     tg = grid(rates['ground'])
     v_true, _, _ = speed_slip_force(tg)
-    vg = v_true * (1 + _ar1(rng, tg.size, 1 / rates['ground'], 3.0, 0.015)) \
+    vg = v_true * (1 + ar1_noise(rng, tg.size, 1 / rates['ground'], 3.0, 0.015)) \
         + rng.normal(0, 0.02, tg.size)
     vg = np.where(v_true > 0, np.maximum(vg, 0.0), 0.0)
     # wheel (encoder, 50 Hz): omega = v / (r (1 - s)), slip fluctuates with the soil
     tw = grid(rates['wheel'])
     v_w, s_w, _ = speed_slip_force(tw)
-    s_noise = _ar1(rng, tw.size, 1 / rates['wheel'], 1.5, 0.012)
+    s_noise = ar1_noise(rng, tw.size, 1 / rates['wheel'], 1.5, 0.012)
     s_act = np.clip(s_w + np.where(v_w > 0, s_noise, 0.0), 0.0, 0.6)
-    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / rates['wheel'], 3.0, 0.015))
+    v_fine = v_w * (1 + ar1_noise(rng, tw.size, 1 / rates['wheel'], 3.0, 0.015))
     om = np.where(v_w > 0, v_fine / (r * (1 - s_act)), 0.0) * (1 + rng.normal(0, 0.004, tw.size))
     # drawbar force (load cell, 100 Hz): draft fluctuates ±8 % (clods, depth changes)
     tf = grid(rates['force'])
     _, _, f_true = speed_slip_force(tf)
-    f = f_true * (1 + _ar1(rng, tf.size, 1 / rates['force'], 0.6, 0.08)) \
+    f = f_true * (1 + ar1_noise(rng, tf.size, 1 / rates['force'], 0.6, 0.08)) \
         + rng.normal(0, 35.0, tf.size)
 
     to_ns = lambda x: START_NS + np.round(x * 1e9).astype(np.int64)

@@ -21,16 +21,15 @@ gives the dict :func:`tire_traction.synth.plowing.write_bag` writes as a rosbag2
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, Optional, Sequence
 
 import numpy as np
-from scipy import signal
 
 from ..analysis.identification import fit_kind
 from ..analysis.segmentation import FORCE, GROUND, WHEEL
 from ..config import build_model, defaults, validate
+from .noise import ar1_noise
 from .plowing import JOINT_NAME, RATES_HZ, ROLLING_RADIUS_M, START_NS
 
 __all__ = ["SoilRun", "soil_run", "SOIL_A", "SOIL_B", "SOIL_CI", "JOINT_NAME"]
@@ -85,17 +84,6 @@ class SoilRun:
                            "value": self.ground_m_s},
                 "wheel": {"t": self.wheel_t, "log": self.wheel_t + lat(self.wheel_t.size),
                           "value": self.wheel_rad_s, "position": self.wheel_position_rad}}
-
-
-def _ar1(rng, n: int, dt: float, tau: float, sigma: float) -> np.ndarray:
-    """AR(1) (discretised Ornstein-Uhlenbeck) noise with stationary std ``sigma``, started
-    in the stationary distribution (``lfilter``: the recursion of plowing._ar1)."""
-    if n == 0:
-        return np.zeros(0)
-    a = math.exp(-dt / tau)
-    e = rng.standard_normal(n) * sigma * math.sqrt(1 - a * a)
-    e[0] = rng.standard_normal() * sigma
-    return signal.lfilter([1.0], [1.0, -a], e)
 
 
 def _profile(rng, slips: Sequence[float]):
@@ -171,15 +159,15 @@ def soil_run(truth: Mapping[str, Any], *, seed: int = 0, passes: int = 12,
     # ground speed (radar)
     tg = grid(rates["ground"])
     v_true, _, _ = profile(tg)
-    vg = v_true * (1 + _ar1(rng, tg.size, 1 / rates["ground"], 3.0, speed_noise)) \
+    vg = v_true * (1 + ar1_noise(rng, tg.size, 1 / rates["ground"], 3.0, speed_noise)) \
         + rng.normal(0, 0.02, tg.size)
     vg = np.where(v_true > 0, np.maximum(vg, 0.0), 0.0)
     # wheel (encoder): omega = v / (r (1 - s)), slip fluctuating with the soil
     tw = grid(rates["wheel"])
     v_w, s_w, _ = profile(tw)
-    s_noise = _ar1(rng, tw.size, 1 / rates["wheel"], 1.5, slip_noise)
+    s_noise = ar1_noise(rng, tw.size, 1 / rates["wheel"], 1.5, slip_noise)
     s_act = np.clip(s_w + np.where(v_w > 0, s_noise, 0.0), 0.0, 0.6)
-    v_fine = v_w * (1 + _ar1(rng, tw.size, 1 / rates["wheel"], 3.0, speed_noise))
+    v_fine = v_w * (1 + ar1_noise(rng, tw.size, 1 / rates["wheel"], 3.0, speed_noise))
     om = np.where(v_w > 0, v_fine / (r * (1 - s_act)), 0.0) \
         * (1 + rng.normal(0, 0.004, tw.size))
     pos = np.concatenate(([0.0], np.cumsum(0.5 * (om[1:] + om[:-1]) * np.diff(tw))))
@@ -188,8 +176,8 @@ def soil_run(truth: Mapping[str, Any], *, seed: int = 0, passes: int = 12,
     _, _, ramp_f = profile(tf)
     s_f = np.interp(tf, tw, s_act)
     pull = np.asarray(model.net_traction(s_f), dtype=float) * ramp_f
-    fluct = 1 + _ar1(rng, tf.size, 1 / rates["force"], 0.6, 0.08) \
-        + _ar1(rng, tf.size, 1 / rates["force"], slow_tau_s, slow_draft)
+    fluct = 1 + ar1_noise(rng, tf.size, 1 / rates["force"], 0.6, 0.08) \
+        + ar1_noise(rng, tf.size, 1 / rates["force"], slow_tau_s, slow_draft)
     f = pull * fluct + rng.normal(0, 35.0, tf.size)
 
     def ns(x):
