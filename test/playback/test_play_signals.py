@@ -41,15 +41,16 @@ def _env():
     return env
 
 
-def _start(ros, tmp_path, prefix, *args):
-    """The player in a subprocess (under ``prefix``, e.g. coreutils ``timeout``), and a
-    subscriber here; returns (process, received list) once the first message is in."""
+def _start(ros, tmp_path, prefix, *args, n=50):
+    """The player of an ``n``-message bag in a subprocess (under ``prefix``, e.g. coreutils
+    ``timeout``), and a subscriber here; returns (process, received list) once the first
+    message is in."""
     node = ros.node('sink')
     got = []
     node.create_subscription(TwistStamped, '/ground_speed', got.append, QoSProfile(depth=1000),
                              raw=True)
     p = subprocess.Popen([*prefix, sys.executable, '-m', 'tire_traction.cli', 'play',
-                          _bag(tmp_path), '--wait-subscribers', '1', *args], env=_env(),
+                          _bag(tmp_path, n), '--wait-subscribers', '1', *args], env=_env(),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if not ros.spin_until(lambda: got or p.poll() is not None, 60.0) or not got:
         p.kill()
@@ -83,8 +84,13 @@ def test_signal_while_sleeping_until_the_next_message(ros, tmp_path, sig):
 
 
 def test_signal_while_publishing_as_fast_as_it_can(ros, tmp_path):
-    p, got = _start(ros, tmp_path, [], '--rate', 'max', '--loop')
-    ros.spin_until(lambda: len(got) > 200, 20.0)      # looping: well into the publishing
+    """SIGTERM in the middle of a loop of ``--rate max``: the bag of 2000 messages takes
+    0.4 s at the 5000 msg/s pacing, so the signal comes while messages are published (with
+    the 50-message bag each loop ended in the acknowledgement wait, ~3 s of Fast DDS
+    heartbeats, where the signal most often came)."""
+    p, got = _start(ros, tmp_path, [], '--rate', 'max', '--loop', n=2000)
+    assert ros.spin_until(lambda: len(got) > 200, 20.0)      # well into the publishing
+    assert p.poll() is None
     t = time.monotonic()
     p.send_signal(signal.SIGTERM)
     out, err, dt = _stopped(p, t)
