@@ -11,7 +11,7 @@ import os
 
 import pytest
 
-from helpers import dds
+from helpers import dds, xdist_groups
 
 _OFFSET = dds.run_offset()
 # the worker's own domain (held for the whole run) and localhost discovery for everything it
@@ -27,6 +27,15 @@ def pytest_report_header(config):
     k, n = dds.worker()
     return (f'DDS: ROS_DOMAIN_ID {dds.FIRST}..{dds.LAST}, (id - {dds.FIRST}) % {n} == the '
             f'worker index, one free id per test from {_OFFSET}; discovery LOCALHOST')
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    # make test (--dist loadgroup): the costly modules on one worker each, the longest units
+    # handed out first (helpers/xdist_groups.py); a run without it keeps the collected order
+    if getattr(config.option, 'loadgroup', False):
+        xdist_groups.order(items)
+        xdist_groups.apply_groups(items)
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -4,6 +4,7 @@ from another directory finds its bundled bag (installed under share/tire_tractio
 import ast
 import os
 import re
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -101,8 +102,15 @@ def test_non_editable_install_finds_its_bag_from_another_directory(tmp_path):
     bundled bag is found under <prefix>/share/tire_traction/bags and scores as in the
     source tree."""
     prefix = tmp_path / 'prefix'
+    # from a copy of the tree: setuptools writes build/ and tire_traction.egg-info into the
+    # directory it builds, which would land in the work tree while test_ros_layout.py checks
+    # (on the other worker) that a build writes nothing there
+    src = tmp_path / 'src'
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
+        '.git', '.venv', 'build', 'install', 'log', 'out', '__pycache__', '*.egg-info',
+        '.pytest_cache', '.hypothesis'))
     r = subprocess.run([sys.executable, '-m', 'pip', 'install', '--no-deps', '--ignore-installed',
-                        '--quiet', '--prefix', str(prefix), str(REPO)],
+                        '--quiet', '--prefix', str(prefix), str(src)],
                        capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
     site = next(prefix.glob('lib/python*/site-packages'))
