@@ -435,10 +435,12 @@ def test_moving_at_exactly_the_speed_threshold_is_working():
 
 
 def test_a_gap_of_exactly_max_gap_keeps_the_pass():
-    a = run_arrays([(60, 3000, 0.15, 1.5)], force_noise=0.0)
+    # a 30 s pass (10 s to 40 s) with the gap at 25 s: 15 s of pass each side of it, both
+    # longer than min_pass_s (10 s); 3 s after the pass (> max_gap_s) end the run
+    a = run_arrays([(30, 3000, 0.15, 1.5)], turn_s=3.0, force_noise=0.0)
     tf = a['force_t']
     for gap_s, passes in ((2.0, 1), (2.02, 2)):
-        keep = ~((tf > 40 * S) & (tf < 40 * S + int(gap_s * S)))
+        keep = ~((tf > 25 * S) & (tf < 25 * S + int(gap_s * S)))
         b = dict(a, force_t=tf[keep], force_n=a['force_n'][keep])
         assert len(segment_run(**b).passes) == passes, gap_s
         # the same gap inside one batch of the pass detector, and between two (fed one

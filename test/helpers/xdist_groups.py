@@ -18,7 +18,9 @@ pytest-xdist workers (docs/testing.md, "The suite in parallel").
 """
 import pytest
 
-#: module -> why its tests share one worker (the costly setup they share)
+#: module -> why its tests share one worker (the costly setup they share); a module named
+#: in :data:`SPLIT` is cut into that many groups of consecutive tests instead (its setup is
+#: then computed once per group: a long module still parallelises)
 SHARED_SETUP = {
     'test/test_json_contracts.py': 'module fixtures: every JSON-writing command run once',
     'test/test_ros_layout.py': 'module fixture: colcon build of the package',
@@ -28,11 +30,14 @@ SHARED_SETUP = {
     'test/estimator/test_identify_core.py': 'lru caches: the bundled run through the core '
                                             'and calibrate --online',
     'test/model/test_baselines.py': 'module fixtures: the baseline models replayed',
+    'test/cli/test_replay.py': 'module fixture: the bundled bag replayed',
 }
+SPLIT = {'test/bagio/test_variants.py': 2}
 
 #: handed out first, in this order (module or node id prefix): the longest units
 LONG_FIRST = (
     'test/season/test_season.py',
+    'test/bagio/test_variants.py',
     'test/test_json_contracts.py',
     'test/test_ros_layout.py',
     'test/test_packaging.py::test_non_editable_install_finds_its_bag_from_another_directory',
@@ -40,8 +45,9 @@ LONG_FIRST = (
     'test/estimator/test_identify_core.py',
     'test/estimator/test_stopping.py::test_stop_at_random_moments',
     'test/synth/test_plowing.py::test_rerun_gives_same_messages',
+    'test/analysis/test_identification.py',
     'test/field/test_map.py',
-    'test/bagio/test_variants.py',
+    'test/cli/test_replay.py',
     'test/model/test_baselines.py',
 )
 
@@ -74,9 +80,16 @@ def order(items) -> None:
 def apply_groups(items) -> None:
     """Mark the :data:`SHARED_SETUP` modules' tests with their group and make every group
     reach pytest-xdist's ``loadgroup`` scheduler (the ``@GROUP`` node id suffix)."""
+    count, seen = {}, {}
     for item in items:
-        if _module(item.nodeid) in SHARED_SETUP and not group_names(item):
-            item.add_marker(pytest.mark.xdist_group(_module(item.nodeid)))
+        count[_module(item.nodeid)] = count.get(_module(item.nodeid), 0) + 1
+    for item in items:
+        mod = _module(item.nodeid)
+        if mod in SHARED_SETUP and not group_names(item):
+            i = seen[mod] = seen.get(mod, -1) + 1
+            parts = SPLIT.get(mod, 1)
+            name = mod if parts == 1 else f'{mod}#{i * parts // count[mod] + 1}'
+            item.add_marker(pytest.mark.xdist_group(name))
         names = group_names(item)
         if not names:
             continue
