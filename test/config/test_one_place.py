@@ -87,3 +87,14 @@ def test_the_lead_rule_is_written_once():
         else:
             assert not code, (rel, code)
             assert 'front_slip_from_lead(' in text, rel
+
+
+def test_settings_defaults_are_the_specs():
+    """The SI settings objects' own defaults are the parameter specs' (IdentifySettings and
+    AdviceSettings take them from the specs; the core's CoreSettings writes them out, so
+    this ties them): a default changed in one place only fails here."""
+    from tire_traction.config import AdviceSettings, IdentifySettings, identify_settings
+    from tire_traction.estimator.core import CoreSettings
+    assert identify_settings({}) == (IdentifySettings(), AdviceSettings())
+    assert CoreSettings() == CoreSettings.from_params({})
+    assert IdentifySettings().min_slip_step == 0.02 and AdviceSettings().period_s == 1.0

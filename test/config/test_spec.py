@@ -164,3 +164,28 @@ def test_markdown_rows_carry_the_spec():
     assert rows['identify.parameters'][1:3] == ['string_array', '`[]`']
     for name, s in ALL_PARAMETERS.items():
         assert rows[name][1] == s.type and rows[name][5] == ('live' if s.live else 'restart')
+
+
+def test_docs_identification_md_table_is_the_specs():
+    """docs/identification.md §2 tables identify.* / advice.* by hand: each row's default,
+    unit and range are the spec's (a changed default or range fails here)."""
+    rows = {}
+    for ln in (REPO / 'docs' / 'identification.md').read_text().splitlines():
+        cells = [c.strip() for c in ln.split('|')[1:-1]]
+        if len(cells) == 5 and cells[0].startswith('`') and cells[0].strip('`') in \
+                IDENTIFY_PARAMETERS:
+            rows[cells[0].strip('`')] = cells[1:4]
+    want = [n for n, s in IDENTIFY_PARAMETERS.items() if s.group in ('identify', 'advice')]
+    assert sorted(rows) == sorted(want)
+    for name, (default, unit, rng) in rows.items():
+        s = IDENTIFY_PARAMETERS[name]
+        if s.type == 'bool':
+            assert default == ('true' if s.default else 'false'), name
+        elif s.type == 'string_array':
+            assert default == '`[]`' and s.default_value() == [], name
+        else:
+            assert float(default.replace(' ', '')) == s.default, name
+            assert unit.replace('–', '-').split(' ')[0] == s.unit, name
+            lo, hi = (float(x.replace(' ', '').replace('\u202f', '')) for x in rng.split('–'))
+            assert (lo, hi, s.min_inclusive, s.max_inclusive) == (s.min_value, s.max_value,
+                                                                  True, True), name

@@ -90,29 +90,32 @@ IDENTIFY_PARAMETERS: Dict[str, ParamSpec] = spec_table([
 ])
 
 
+_D = {n: s.default for n, s in IDENTIFY_PARAMETERS.items()}    # the defaults, one place
+
+
 @dataclass(frozen=True)
 class IdentifySettings:
-    """The ``identify.*`` parameters, SI (slip as a 0-1 ratio)."""
+    """The ``identify.*`` parameters, SI (slip as a 0-1 ratio); the defaults are the specs'."""
 
-    enabled: bool = False
-    parameters: Tuple[str, ...] = ()      #: () = the model's default fit
-    window_s: float = 1800.0              #: [s]
-    apply: bool = False
-    min_slip_step: float = 0.02           #: [-]
-    outlier_threshold: float = 4.0        #: [-], 0 = no screening
-    slip_errors: bool = True              #: effective-variance weights
-    se_shrinkage: float = 0.5             #: [-] SE pulled toward the pooled model
+    enabled: bool = _D["identify.enabled"]
+    parameters: Tuple[str, ...] = _D["identify.parameters"]     #: () = the model's default fit
+    window_s: float = _D["identify.window_s"]                   #: [s]
+    apply: bool = _D["identify.apply"]
+    min_slip_step: float = _D["identify.min_slip_step_pct"] / 100.0     #: [-]
+    outlier_threshold: float = _D["identify.outlier_threshold"]  #: [-], 0 = no screening
+    slip_errors: bool = _D["identify.slip_errors"]              #: effective-variance weights
+    se_shrinkage: float = _D["identify.se_shrinkage"]           #: [-] toward the pooled model
 
 
 @dataclass(frozen=True)
 class AdviceSettings:
-    """The ``advice.*`` parameters, SI (slip as a 0-1 ratio)."""
+    """The ``advice.*`` parameters, SI (slip as a 0-1 ratio); the defaults are the specs'."""
 
-    enabled: bool = False
-    slip_high_margin: float = 0.05        #: [-]
-    slip_low_margin: float = 0.05         #: [-]
-    averaging_s: float = 10.0             #: [s]
-    period_s: float = 1.0                 #: [s] of stamp time
+    enabled: bool = _D["advice.enabled"]
+    slip_high_margin: float = _D["advice.slip_high_margin_pct"] / 100.0    #: [-]
+    slip_low_margin: float = _D["advice.slip_low_margin_pct"] / 100.0      #: [-]
+    averaging_s: float = _D["advice.averaging_s"]               #: [s]
+    period_s: float = _D["advice.period_s"]                     #: [s] of stamp time
 
 
 def identify_defaults() -> Dict[str, Any]:
