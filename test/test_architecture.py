@@ -10,6 +10,7 @@
 * no module imports another's private (``_``) name.
 """
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -221,3 +222,172 @@ def test_no_module_imports_a_private_name_of_another():
                 if a.name.startswith('_') and not a.name.startswith('__'):
                     bad.append(f'{mod}:{node.lineno} imports {a.name} from {src}')
     assert not bad, bad
+
+
+# ----------------------------------------------------------------------------- issue 22:
+# objects keep their methods, modules keep their private names (AST checks over the package)
+TREES = {mod: ast.parse(path.read_text(), str(path)) for mod, path in MODULES.items()}
+#: the namedtuple API is public despite its underscore
+_NAMEDTUPLE_API = {'_replace', '_asdict', '_fields', '_make', '_field_defaults'}
+#: known exceptions, each with its owner; an entry is removed when its code is fixed (a
+#: stale entry fails test_the_allow_lists_name_only_what_exists)
+GETATTR_PATCHES_ALLOWED = {
+    # (module, attribute): the node shell's start-up order; the session helper (issue 22)
+    # reworks node.py and removes them
+    ('tire_traction.estimator.node', '_finished'),
+    ('tire_traction.estimator.node', 'core'),
+    ('tire_traction.estimator.node', '_parameter_overrides'),
+}
+REPLACEMENTS_ALLOWED = {
+    # (module, attribute): rclpy's Subscription.callback is the data attribute rclpy calls;
+    # the node's start-up queue (docs/node.md "Start-up") sets it once it is ready
+    ('tire_traction.estimator.node', 'callback'),
+    # the node's argv parser: ArgumentParser.error replaced by a one-line refusal; the session
+    # helper (issue 22) moves argv handling to main (cli.common has the subclass way)
+    ('tire_traction.estimator.node', 'error'),
+}
+
+
+def _methods_by_class():
+    """{class name: (method names, base names)} over the package (same-named classes
+    merged); properties, static and class methods are not counted as methods."""
+    out = {}
+    for tree in TREES.values():
+        for n in ast.walk(tree):
+            if isinstance(n, ast.ClassDef):
+                meths = {b.name for b in n.body if isinstance(b, (ast.FunctionDef,
+                                                                  ast.AsyncFunctionDef))
+                         and not b.decorator_list}
+                bases = [ast.unparse(b).split('.')[-1] for b in n.bases]
+                m, bs = out.setdefault(n.name, (set(), []))
+                m |= meths
+                bs += bases
+    return out
+
+
+CLASSES = _methods_by_class()
+ALL_METHODS = set().union(*(m for m, _ in CLASSES.values()))
+
+
+def _methods(cls, seen=()):
+    meths, bases = CLASSES.get(cls, (set(), []))
+    out = set(meths)
+    for b in bases:
+        if b not in seen:
+            out |= _methods(b, seen + (cls,))
+    return out
+
+
+def _targets(node):
+    tg = node.targets if isinstance(node, ast.Assign) else [node.target]
+    return [e for x in tg for e in ast.walk(x) if isinstance(e, ast.Attribute)
+            and isinstance(e.ctx, ast.Store)]
+
+
+def _is_self(expr):
+    return isinstance(expr, ast.Name) and expr.id in ('self', 'cls')
+
+
+def _replacements(mod, tree):
+    """Where ``mod`` replaces a method at run time: ``self.m = ...`` for a method m of the
+    class (or of its package bases); ``obj.m = <function>`` for a method name m of any
+    package class; ``setattr`` / ``delattr`` on another object; a write to an object's
+    ``__dict__``."""
+    bad = []
+    for cls in (n for n in ast.walk(tree) if isinstance(n, ast.ClassDef)):
+        ms = _methods(cls.name)
+        for n in ast.walk(cls):
+            if isinstance(n, (ast.Assign, ast.AugAssign, ast.AnnAssign)):
+                bad += [f'{mod}:{n.lineno}: self.{e.attr} (a method of {cls.name}) replaced'
+                        for e in _targets(n) if _is_self(e.value) and e.attr in ms]
+    local_defs = {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef,
+                                                                   ast.AsyncFunctionDef))}
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Assign):
+            v = n.value
+            func = isinstance(v, ast.Lambda) or (isinstance(v, ast.Name) and v.id in local_defs)
+            for e in _targets(n):
+                if (func and not _is_self(e.value) and e.attr in ALL_METHODS
+                        and (mod, e.attr) not in REPLACEMENTS_ALLOWED):
+                    bad.append(f'{mod}:{n.lineno}: {ast.unparse(e)} = a function (replaces '
+                               f'the method {e.attr} of another object)')
+        if (isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+                and n.func.id in ('setattr', 'delattr') and n.args and not _is_self(n.args[0])):
+            bad.append(f'{mod}:{n.lineno}: {n.func.id}({ast.unparse(n.args[0])}, ...)')
+        if isinstance(n, ast.Attribute) and n.attr == '__dict__' and not _is_self(n.value):
+            bad.append(f'{mod}:{n.lineno}: {ast.unparse(n)} (another object\'s __dict__)')
+    return bad
+
+
+def test_no_object_replaces_methods_at_run_time():
+    """Behaviour is chosen at construction (a mode object, a callback attribute the class
+    declares), never by replacing a method of oneself or of another object (issue 22: the
+    tractor mode did ``self.wheel = self._wheel_tractor``, the soil wiring ``setattr`` on the
+    core and ``core.__dict__.pop``)."""
+    bad = [b for mod, tree in TREES.items() for b in _replacements(mod, tree)]
+    assert not bad, '\n'.join(bad)
+
+
+def test_no_getattr_initialisation_patches():
+    """``getattr(self, 'x', default)`` / ``hasattr(self, 'x')`` means an attribute that may
+    not exist yet: initialisation order patched around (issue 22); set it in ``__init__``."""
+    bad = []
+    for mod, tree in TREES.items():
+        for n in ast.walk(tree):
+            if not (isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.args
+                    and _is_self(n.args[0]) and isinstance(n.args[1:2] and n.args[1],
+                                                          ast.Constant)):
+                continue
+            if ((n.func.id == 'getattr' and len(n.args) == 3) or n.func.id == 'hasattr') and \
+                    (mod, n.args[1].value) not in GETATTR_PATCHES_ALLOWED:
+                bad.append(f'{mod}:{n.lineno}: {ast.unparse(n)}')
+    assert not bad, '\n'.join(bad)
+
+
+def _own_private_names(tree):
+    """The private names a module defines itself: its functions, classes, class-level names
+    and ``self._x`` attributes (a module may use those on any object of its own classes)."""
+    own = set()
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            own.add(n.name)
+        elif isinstance(n, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+            for e in _targets(n):
+                own.add(e.attr)
+            tg = n.targets if isinstance(n, ast.Assign) else [n.target]
+            own.update(x.id for t in tg for x in ast.walk(t) if isinstance(x, ast.Name))
+        elif isinstance(n, ast.ClassDef):
+            own.update(getattr(s, 'id', '') for s in n.body)
+    for n in ast.walk(tree):                      # __slots__ = ("_a", "_b")
+        if isinstance(n, ast.Assign) and any(getattr(t, 'id', '') == '__slots__'
+                                             for t in n.targets):
+            own.update(c.value for c in ast.walk(n.value) if isinstance(c, ast.Constant))
+    return {x for x in own if isinstance(x, str) and x.startswith('_')}
+
+
+def test_no_module_reads_another_modules_private_attributes():
+    """``obj._name`` only for a private name the module defines itself (``self``, ``cls``,
+    ``super()`` always; issue 22: the soil wiring read thirteen private core attributes).
+    Private imports: test_no_module_imports_a_private_name_of_another."""
+    bad = []
+    for mod, tree in TREES.items():
+        own = _own_private_names(tree)
+        for n in ast.walk(tree):
+            if isinstance(n, ast.Attribute) and n.attr.startswith('_') \
+                    and not n.attr.startswith('__'):
+                v = n.value
+                if _is_self(v) or n.attr in _NAMEDTUPLE_API or n.attr in own:
+                    continue
+                if isinstance(v, ast.Call) and getattr(v.func, 'id', '') == 'super':
+                    continue
+                bad.append(f'{mod}:{n.lineno}: {ast.unparse(n)}')
+    assert not bad, '\n'.join(bad)
+
+
+def test_the_allow_lists_name_only_what_exists():
+    """Each allow-list entry still names real code (fixed code leaves the list)."""
+    src = {mod: MODULES[mod].read_text() for mod in MODULES}
+    for mod, name in GETATTR_PATCHES_ALLOWED | REPLACEMENTS_ALLOWED:
+        assert mod in src and name in src[mod], (mod, name)
+    for mod, name in GETATTR_PATCHES_ALLOWED:
+        assert re.search(rf"(getattr|hasattr)\(self, '{name}'", src[mod]), (mod, name)

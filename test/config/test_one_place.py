@@ -75,10 +75,11 @@ def test_front_slip_from_lead_by_hand():
 
 
 def test_the_lead_rule_is_written_once():
-    """The model, the estimator core and the synthetic MFWD runs call front_slip_from_lead;
+    """The model, the estimator core (its tractor mode) and the synthetic MFWD runs call
+    front_slip_from_lead;
     none writes the formula itself."""
     formula = re.compile(r'1(\.0)? - \(1(\.0)? - \w+\) / ')
-    for rel in ('model/vehicle.py', 'estimator/core.py', 'synth/mfwd.py'):
+    for rel in ('model/vehicle.py', 'estimator/tractor.py', 'synth/mfwd.py'):
         text = (PKG / rel).read_text()
         code = [ln for ln in text.splitlines() if formula.search(ln)
                 and not ln.strip().startswith(('#', '``', '"', "'"))]

@@ -352,9 +352,13 @@ def test_off_by_default_nothing_new_and_the_features_change_no_other_output():
     plain = Run().feed(msgs)
     core = plain.core
     assert core.soil is None
-    assert not {'_dispatch', '_emit_slip', '_emit_tractor'} & set(vars(core))
-    assert core._out_slip is core._emit['slip']
-    assert core._out_mnt is core._emit['measured_net_traction']
+    # nothing attached to the core's extension points, and nothing shadows its methods
+    assert core.sample_taps == () and core.mode.prediction_selector is None
+    assert not set(vars(core)) & set(dir(type(core)))
+    assert core.outputs.wrapped() == ()
+    assert core.outputs.get('slip') is core.outputs.base('slip')
+    assert core.outputs.get('measured_net_traction') is core.outputs.base(
+        'measured_net_traction')
     assert plain.out['soil_estimate'] == [] and plain.out['optimal_slip'] == []
     names = [s.name for s in core.statuses(plain.now[0])]
     assert names == ['input wheel_speed', 'input ground_speed', 'input drawbar_force', 'slip',
@@ -376,7 +380,7 @@ def test_live_changes_through_propose_and_apply():
         core.propose({'identify.enabled': True, 'identify.parameters': ['soil.cohesion']})
     assert core.soil is None                                # refused: nothing changed
     core.apply(core.propose({'identify.enabled': True}))
-    assert core.soil is not None and '_dispatch' in vars(core)
+    assert core.soil is not None and len(core.sample_taps) == 1
     run.feed(msgs[:62000], finish=False)                    # passes 1-7
     est = core.soil.current
     assert est.determined and not est.applied
@@ -400,7 +404,7 @@ def test_live_changes_through_propose_and_apply():
     core.apply(core.propose({'tyre.load_kn': 12.0}))
     assert core.soil.ident.prior['tyre.load_kn'] == 12.0 and core.soil.current.applied
     core.apply(core.propose({'identify.enabled': False}))
-    assert core.soil is None and '_dispatch' not in vars(core)
+    assert core.soil is None and core.sample_taps == ()
     n0 = len(run.out['predicted_net_traction'])
     run.feed(msgs[63000:64000], finish=False)
     new = predictions_after(n0)

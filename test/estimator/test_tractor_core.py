@@ -279,7 +279,7 @@ def test_live_vehicle_change_rebuilds_the_tractor():
     prop = run.core.propose({'axle.rear.rolling_radius_m': 0.8})
     assert not prop.model_changed
     run.core.apply(prop)
-    assert run.core._r_rear == 0.8 and run.core.model_generation == g0 + 1
+    assert run.core.slip_radius_m == 0.8 and run.core.model_generation == g0 + 1
     # the front made undriven live: the measured TE counts the rear wheels' power only,
     # the front axle's prediction is its motion resistance
     run.core.apply(run.core.propose({'axle.front.driven': False}))

@@ -62,6 +62,7 @@ from scipy import stats
 
 from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..errors import AnalysisError, SegmentationError
+from ..signals.vocabulary import Signal
 from . import slip as _slip
 
 __all__ = ['SegmentationConfig', 'SegmentationError', 'PassResult', 'SegmentationResult',
@@ -70,8 +71,9 @@ __all__ = ['SegmentationConfig', 'SegmentationError', 'PassResult', 'Segmentatio
            'segment_run',
            'StreamingSegmenter', 'FORCE', 'GROUND', 'WHEEL', 'TORQUE']
 
-#: signal codes of :class:`StreamingSegmenter`
-FORCE, GROUND, WHEEL, TORQUE = 0, 1, 2, 3
+#: signal codes of :class:`StreamingSegmenter`: the package's one signal vocabulary
+#: (:class:`tire_traction.signals.Signal`)
+FORCE, GROUND, WHEEL, TORQUE = Signal.FORCE, Signal.GROUND, Signal.WHEEL, Signal.TORQUE
 _SIGNAL_NAMES = ('force', 'ground speed', 'wheel speed', 'torque')
 _FAR = 1 << 62                      # beyond any stamp [ns]
 
@@ -529,7 +531,7 @@ class StreamingSegmenter:
             keep = ~late
             sig, t, v = sig[keep], t[keep], v[keep]
         self._max = max(self._max, int(runmax[-1]))
-        for s in range(4):
+        for s in Signal.segmented():
             m = sig == s
             if m.any():
                 ut, uv = self._uns[s]
@@ -538,7 +540,7 @@ class StreamingSegmenter:
     def _settle(self, bound: int):
         """Move every sample stamped < bound to the settled series (sorted, first of repeated
         stamps kept). Later arrivals cannot be stamped < bound (they would be late)."""
-        for s in range(4):
+        for s in Signal.segmented():
             ut, uv = self._uns[s]
             if ut.size == 0:
                 continue

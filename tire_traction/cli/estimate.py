@@ -136,8 +136,8 @@ def _document(res, args, out) -> dict:
         "model_error": (core.model_error or "no model") if core is not None
         and core.model is None else None,
         "soil_identification": ident,
-        "position": core._position.summary() if core is not None and core._position is not None
-        else None,
+        "position": core.positioning.summary() if core is not None
+        and core.positioning is not None else None,
         "warnings": list(res.warnings)})
 
 

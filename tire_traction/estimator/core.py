@@ -40,77 +40,69 @@ Nothing is ever paired across a jump.  A regression of one input alone that last
 :meth:`EstimatorCore.clock_jump` declares a jump directly (the node's ROS time-jump callback
 with ``use_sim_time``).
 
-Tractor mode (``vehicle.kind: tractor``, docs/tractor.md)
--------------------------------------------------------
-The wheel JointState carries the joints of both axles (``axle.rear.joints``,
-``axle.front.joints``); each wheel sample becomes (rear omega, input power of the driven
-axles, front omega), paired with the ground speed by the same rule.  At each reference
-stamp: the rear slip from the rear wheels (published on ``~/slip`` and
-``~/axle/rear/slip``), the front slip from the front wheels where they are measured, else
-from the lead for a driven front axle (``~/axle/front/slip``).  The tractor's prediction
-(:meth:`tire_traction.model.vehicle.TractorModel.evaluate_one`) is emitted
+Parts (docs/ARCHITECTURE.md, "The estimation core")
+--------------------------------------------------
+:class:`EstimatorCore` is the facade; the work is done by
 
-* with ``vehicle.weight_transfer: measured`` (default) when the drawbar force at that stamp
-  is settled, by the same rule as the measured values: the axle loads follow from the
-  measured pull; where there is no force sample for the stamp (unmatched, or dropped
-  ``horizon_s`` behind), from the fixed point on the predicted pull;
-* with ``predicted``: at once, the fixed point on the predicted pull.
+* :class:`~tire_traction.estimator.pairing.PairingEngine` (:mod:`.pairing`): the series,
+  the rule above, stamp checks, clock jumps, waiting queues, pruning;
+* a vehicle mode (:mod:`.modes`), chosen once by ``vehicle.kind``:
+  :class:`~tire_traction.estimator.single_wheel.SingleWheelMode` or
+  :class:`~tire_traction.estimator.tractor.TractorMode` (docs/tractor.md): decoding of the
+  wheel message, the slip, predictions and measured values of each pair, its model;
+* :mod:`.diagnostics`: the counters and the /diagnostics statuses.
 
-Either way every output is still a function of the stamps and values only.
+Extension points (declared here, used by :mod:`.position` and :mod:`.soil`)
+--------------------------------------------------------------------------
+* sample taps: :meth:`EstimatorCore.add_sample_tap` -- each accepted sample as a
+  :class:`~tire_traction.signals.Sample`, before it is paired;
+* jump listeners: :meth:`EstimatorCore.add_jump_listener` -- at each clock jump;
+* emitter wrappers: :attr:`EstimatorCore.outputs` (:class:`~.emitters.Emitters`:
+  ``wrap(key, wrapper)`` / ``unwrap``);
+* the prediction: :meth:`EstimatorCore.set_prediction` (the function in effect) and
+  :meth:`EstimatorCore.set_prediction_selector` (the function per output stamp).
+
+Nothing replaces a method at run time: with no tap, wrapper or selector attached the
+per-message path is the one of a core without identification or position.
 
 Online soil identification and slip advice (``identify.*``, ``advice.*``)
 ------------------------------------------------------------------------
 docs/identification.md §10: :class:`tire_traction.estimator.soil.SoilWiring`, built only
-when ``identify.enabled`` or ``advice.enabled`` is true; it hooks in by instance attributes
-(``_dispatch``, ``_emit_slip`` / ``_emit_tractor``, ``_out_slip``, ``_out_mnt``), so with
-both off the per-message path is unchanged.  Its outputs (``soil_estimate``,
-``optimal_slip``) and the switch of the predictions (``identify.apply``) are stamp-driven
-too.  :meth:`EstimatorCore.poll` (each diagnostics period) and :meth:`EstimatorCore.finish`
-(the end of the inputs) close the identifier's last pass.
+when ``identify.enabled`` or ``advice.enabled`` is true; it attaches through the extension
+points above (a sample tap, the prediction selector with ``identify.apply``, wrappers of
+the slip and measured-force emitters for the advice) and detaches when both are switched
+off.  Its outputs (``soil_estimate``, ``optimal_slip``) and the switch of the predictions
+(``identify.apply``) are stamp-driven too.  :meth:`EstimatorCore.poll` (each diagnostics
+period) and :meth:`EstimatorCore.finish` (the end of the inputs) close the identifier's
+last pass.
 """
 from __future__ import annotations
 
-import bisect
-import collections
-import math
 import time
-from array import array
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional
 
-from ..analysis.slip import SlipStatus, slip_ratio
 from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
-                      build_model, build_tractor, identify_defaults, identify_settings,
-                      is_tractor, validate, validate_vehicle)
+                      identify_defaults, identify_settings, validate, validate_vehicle)
 from ..config.node import DEFAULT_ROLLING_RADIUS_M, LIVE_NODE_PARAMETERS, node_values
 from ..config.spec import check_value
-from ..errors import ConfigurationError, ModelError, ParameterError, SignalError
-from ..model.vehicle import front_slip_from_lead
-from ..signals import WheelGroups, make_decoder
-from .inputs import INPUTS, input_types
-from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, Status
+from ..errors import ConfigurationError, ModelError, ParameterError
+from ..signals import make_decoder
+from ..signals.vocabulary import Sample, Signal
+from .diagnostics import (InputCounters, PairingCounters, Status, input_statuses,
+                          model_status, slip_status)
+from .emitters import Emitters
+from .inputs import INPUT_SIGNALS, INPUTS, input_types
+from .modes import mode_class
+from .pairing import PairingEngine
 
 __all__ = ["EstimatorCore", "CoreSettings", "Proposal", "INPUTS", "LIVE_NODE_PARAMETERS",
            "READ_ONLY_VEHICLE_PARAMETERS"]
 
-#: input key -> signal
-_WHEEL, _GROUND, _FORCE = 0, 1, 2
-
 #: vehicle parameters that need a restart (the others apply live)
 READ_ONLY_VEHICLE_PARAMETERS = tuple(n for n, s in VEHICLE_PARAMETERS.items() if s.read_only)
 
-_LATENCY_RING = 256
-_RETAIN = 1_000_000_000     # partner samples kept behind the newest reference stamp [ns]
-_FUTURE_NS = 1_000_000_000
-#: partner samples are pruned in batches: only once this many are older than needed (a
-#: one-sample prune per message was a third of the core's time at 3 kHz: three list
-#: memmoves of the whole 1-s buffer each)
-_PRUNE_BATCH = 32
-_OK = SlipStatus.OK
-#: and ``_prune`` runs every this many samples (buffers and the waiting lists hold at most
-#: that many more; counters of dropped samples move that much later)
-_PRUNE_EVERY = 8
-_MIN, _MAX = -(1 << 62), 1 << 62
+_GROUND, _FORCE = Signal.GROUND, Signal.FORCE
 
 
 @dataclass(frozen=True)
@@ -163,142 +155,6 @@ class Proposal:
     identify: Any = None
 
 
-class _Input:
-    """Counters of one input (all reported in /diagnostics)."""
-
-    __slots__ = ("name", "topic", "count", "window_count", "window_start", "last_rx",
-                 "last_stamp", "decode_errors", "last_problem", "dropped_nonfinite",
-                 "nonfinite_since", "duplicates", "out_of_order", "future", "used", "unused",
-                 "unmatched", "lat", "lat_i", "lat_n", "incompatible_qos", "regressed_at",
-                 "new_last", "stamp_resets", "pre_jump_dropped", "ceiling", "problem_since")
-
-    def __init__(self, name: str, topic: str, steady: float):
-        self.name = name
-        self.topic = topic
-        self.count = 0
-        self.window_count = 0
-        self.window_start = steady
-        self.last_rx = None
-        self.last_stamp = None
-        self.decode_errors = 0
-        self.last_problem = ""
-        self.problem_since = 0
-        self.dropped_nonfinite = 0
-        self.nonfinite_since = 0
-        self.duplicates = 0
-        self.out_of_order = 0
-        self.future = 0
-        self.used = 0
-        self.unused = 0
-        self.unmatched = 0
-        self.lat = array("d", bytes(8 * _LATENCY_RING))
-        self.lat_i = 0
-        self.lat_n = 0
-        self.incompatible_qos: Dict[str, int] = {}
-        self.regressed_at = None        # receipt time [ns] of the first regressed sample
-        self.new_last = None            # newest stamp of the held (regressed) samples
-        self.stamp_resets = 0
-        self.pre_jump_dropped = 0
-        self.ceiling = False            # after clock_jump(): stamps far ahead are pre-jump
-
-    def latency_median(self) -> float:
-        n = self.lat_n
-        if not n:
-            return math.nan
-        v = sorted(self.lat[:n])
-        return 0.5 * (v[(n - 1) // 2] + v[n // 2])
-
-
-class _Series:
-    """Samples of one signal kept sorted by stamp, with a 'used' flag each; ``inp.used``
-    counts the samples that served an output, ``inp.unused`` those dropped without."""
-
-    __slots__ = ("t", "v", "u", "inp")
-
-    def __init__(self, inp=None):
-        self.t: List[int] = []
-        self.v: List[Any] = []
-        self.u: List[bool] = []
-        self.inp = inp
-
-    def mark(self, i: int) -> None:
-        if not self.u[i]:
-            self.u[i] = True
-            if self.inp is not None:
-                self.inp.used += 1
-
-    def add(self, t: int, v) -> None:
-        ts = self.t
-        if not ts or t > ts[-1]:
-            ts.append(t)
-            self.v.append(v)
-            self.u.append(False)
-        else:
-            i = bisect.bisect_left(ts, t)
-            ts.insert(i, t)
-            self.v.insert(i, v)
-            self.u.insert(i, False)
-
-    def prune(self, lim: int) -> int:
-        """Drop samples stamped < lim (keeping the newest); the number of unused dropped."""
-        ts = self.t
-        if len(ts) < 2 or ts[0] >= lim:
-            return 0
-        k = min(bisect.bisect_left(ts, lim), len(ts) - 1)
-        unused = k - sum(self.u[:k])
-        del ts[:k], self.v[:k], self.u[:k]
-        return unused
-
-    def clear(self) -> int:
-        unused = len(self.t) - sum(self.u)
-        self.t.clear()
-        self.v.clear()
-        self.u.clear()
-        return unused
-
-
-_WAIT = object()     # the partner has no sample at or after t yet
-_AFTER = object()    # only samples after t, the first too far: an earlier one may come late
-_NONE = object()     # no value at t (gap too large, nearest too far)
-
-
-def _at(series: _Series, t: int, tol: int, span: int):
-    """The value of ``series`` at stamp t by the pairing rule, or _WAIT / _NONE; marks the
-    samples it uses; returns (value, offset of the nearest sample used [ns])."""
-    ts = series.t
-    n = len(ts)
-    if not n or ts[-1] < t:
-        return _WAIT, 0
-    i = bisect.bisect_left(ts, t)
-    if ts[i] == t:
-        series.mark(i)
-        return series.v[i], 0
-    if i == 0:
-        d = ts[0] - t
-        if d <= tol:
-            series.mark(0)
-            return series.v[0], d
-        return _AFTER, 0
-    ta, tb = ts[i - 1], ts[i]
-    if tb - ta <= span:
-        series.mark(i - 1)
-        series.mark(i)
-        va, vb = series.v[i - 1], series.v[i]
-        lam = (t - ta) / (tb - ta)
-        off = min(t - ta, tb - t)
-        if type(va) is float:
-            return va + (vb - va) * lam, off
-        return tuple(a + (b - a) * lam for a, b in zip(va, vb)), off
-    da, db = t - ta, tb - t
-    if da <= db and da <= tol:
-        series.mark(i - 1)
-        return series.v[i - 1], da
-    if db < da and db <= tol:
-        series.mark(i)
-        return series.v[i], db
-    return _NONE, 0
-
-
 class EstimatorCore:
     """Slip, predicted and measured net traction and efficiency, and every diagnostic counter,
     from the raw input messages.
@@ -328,72 +184,47 @@ class EstimatorCore:
     def __init__(self, params: Mapping[str, Any], emit: Mapping[str, Callable],
                  topics: Optional[Mapping[str, str]] = None,
                  clock: Optional[Callable[[], float]] = None):
-        self._clock = clock or time.monotonic
-        now = self._clock()
-        self._since_prune = 0
+        self.clock = clock or time.monotonic
+        now = self.clock()
         try:
             self.params: Dict[str, Any] = node_values(params)   # type, range, choice
             self.vehicle_params = validate_vehicle(
                 {k: params[k] for k in VEHICLE_PARAMETERS if k in params})
         except ParameterError as exc:
             raise ConfigurationError(str(exc), exc.name) from None
-        self.settings = CoreSettings.from_params(self.params)
-        s = self.settings
-        self.tractor_mode = is_tractor(self.vehicle_params)
+        self.settings = s = CoreSettings.from_params(self.params)
+        kind = self.vehicle_params["vehicle.kind"]
+        self.tractor_mode = kind == "tractor"
         self.tractor = None
         topics = topics or {}
-        self.inputs = [_Input(k, topics.get(k, k), now) for k in INPUTS]
+        self.inputs = [InputCounters(k, topics.get(k, k), now) for k in INPUTS]
         self.input_types = input_types(self.params)
-        wtype, gtype = self.input_types["wheel_speed"], self.input_types["ground_speed"]
-        if self.tractor_mode:
-            self._groups = self._tractor_groups(s)
-        else:
-            self._groups = WheelGroups((s.wheel_joints,) if s.wheel_joints else (),
-                                       s.rolling_radius_m)
-        self._dec_w = make_decoder("wheel", wtype, self._groups.joints)
-        self._dec_g = make_decoder("ground", gtype)
+        self.counters = PairingCounters()
+        self.engine = PairingEngine(self.inputs, INPUT_SIGNALS, s.slip_reference == "ground",
+                                    self.clock, self.counters)
+        self.engine.configure(s.sync_tolerance_s, s.interpolation_span_s,
+                              s.clock_jump_threshold_s, s.horizon_s)
+        #: the emitters (:class:`~.emitters.Emitters`): the extension point for wrappers
+        self.outputs = Emitters(emit)
+        #: the vehicle mode (:class:`~.modes.VehicleMode`) of ``vehicle.kind``
+        self.mode = mode_class(kind)(self.engine, self.outputs, self.counters, s,
+                                     self.vehicle_params, self.input_types["wheel_speed"])
+        self._dec_g = make_decoder("ground", self.input_types["ground_speed"])
         self._dec_f = make_decoder("force", "geometry_msgs/msg/WrenchStamped")
-        self._ref_is_ground = s.slip_reference == "ground"
-        self._apply_settings(s)
-        self._emit = dict(emit)
-        e = self._emit
-        self._out_slip = e.get("slip")
-        self._out_pnt = e.get("predicted_net_traction")
-        self._out_peff = e.get("predicted_efficiency")
-        self._out_mnt = e.get("measured_net_traction")
-        self._out_meff = e.get("measured_efficiency")
-        self._ser_w = _Series(self.inputs[_WHEEL])   # wheel (omega, power): ground reference
-        self._ser_g = _Series(self.inputs[_GROUND])  # ground v: wheel reference
-        self._ser_f = _Series(self.inputs[_FORCE])   # force
-        self._pend: List[tuple] = []     # reference samples waiting: (t, value, receipt)
-        self._pend_f: List[tuple] = []   # outputs waiting for a force: (t, v, power, receipt)
-        self._newest = _MIN
-        self._held: List[tuple] = []     # samples held back by a regression (sig, t, v, rx)
-        self.status_counts = {st.name: 0 for st in SlipStatus}
-        self.pairs = 0
-        self.slip_min = math.inf
-        self.slip_max = -math.inf
-        self.clock_jumps = 0
-        self.last_jump = ""
-        self._jump_reported = 0
-        self._offsets = array("d", bytes(8 * _LATENCY_RING))
-        self._off_i = self._off_n = 0
-        self.published = collections.Counter()
-        self._fallback = False       # tractor mode: predict what waited for a force in vain
         self._soil = None            # identify / advice (estimator.soil.SoilWiring), or None
         self._position = None        # GNSS position (estimator.position.PositionWiring)
         # model
         self.model = None
+        self.model_params: Dict[str, Any] = {}
         self.model_error = ""
         self.model_generation = 0
         self.solve_ms = 0.0
         self.rejected_changes = 0
         self.last_rejection = ""
-        if self.tractor_mode:
-            self._init_tractor()
+        self._soil_values, self._soil_settings = self._soil_config(params)
         mp = {k: params[k] for k in PARAMETERS if k in params}
         try:
-            prop = self.propose(mp)
+            prop = self._propose(mp)
         except (ParameterError, ModelError) as exc:
             self.model_params = validate(mp, allow_unknown=True) if not isinstance(
                 exc, ParameterError) else dict(mp)
@@ -401,32 +232,126 @@ class EstimatorCore:
         else:
             self.apply(prop)
         # GNSS position: only when the caller names its topic (the node: position_topic,
-        # default 'fix'; estimate: when the bag has it); before the soil wiring, which
-        # wraps the slip emitter after us
+        # default 'fix'; estimate: when the bag has it); before the soil wiring, whose
+        # emitter wrappers then come after its own
         if params.get("position_topic"):
             from .position import PositionWiring
             self._position = PositionWiring(
-                self, (_Series, _at, _WAIT, _AFTER, _NONE),
-                topics.get("position", self.params["position_topic"]),
+                self, topics.get("position", self.params["position_topic"]),
                 float(self.params["position_interpolation_span_s"]))
-        self._init_soil(params)
+        ident, advice = self._soil_settings
+        if ident.enabled or advice.enabled:
+            from .soil import SoilWiring
+            self._soil = SoilWiring(self, ident, advice)
+            if ident.enabled and self.model is not None and self._soil.ident is None:
+                raise ConfigurationError(f"identify: {self._soil.error}", "identify.parameters")
+
+    # ------------------------------------------------------------------ counters
+    @property
+    def pairs(self) -> int:
+        """Reference samples paired with a partner (a slip computed)."""
+        return self.counters.pairs
+
+    @property
+    def status_counts(self) -> Dict[str, int]:
+        """{SlipStatus name: pairs with that status}."""
+        return self.counters.status_counts
+
+    @property
+    def slip_min(self) -> float:
+        return self.counters.slip_min
+
+    @property
+    def slip_max(self) -> float:
+        return self.counters.slip_max
+
+    @property
+    def clock_jumps(self) -> int:
+        """Clock jumps declared (stamps of every input went back, or :meth:`clock_jump`)."""
+        return self.counters.clock_jumps
+
+    @property
+    def last_jump(self) -> str:
+        return self.counters.last_jump
+
+    @property
+    def vehicle_counts(self) -> Dict[str, int]:
+        """Tractor mode: {predictions, from_measured_pull, fixed_point, clamped,
+        not_converged}."""
+        return self.mode.vehicle_counts
+
+    @property
+    def slip_radius_m(self) -> float:
+        """The rolling radius of the published slip [m] (the rear axle's in tractor mode)."""
+        return self.mode.slip_radius_m
+
+    @property
+    def newest_stamp(self) -> Optional[int]:
+        """The newest in-order input stamp of the current time line [ns], or None."""
+        n = self.engine.newest
+        return None if n <= -(1 << 62) else n
+
+    @property
+    def force_wait_stamp(self) -> Optional[int]:
+        """The stamp of the oldest output waiting for a drawbar force [ns], or None."""
+        return self.engine.force_wait_stamp
+
+    @property
+    def received(self) -> int:
+        """Messages received on the three inputs so far (decodable or not)."""
+        return sum(i.count for i in self.inputs)
+
+    # ------------------------------------------------------------------ extension points
+    def add_sample_tap(self, tap: Callable[[Sample], None]) -> None:
+        """``tap(sample)`` for every sample the core accepts from now on, before it is paired
+        (:meth:`~.pairing.PairingEngine.add_sample_tap`)."""
+        self.engine.add_sample_tap(tap)
+
+    def remove_sample_tap(self, tap: Callable[[Sample], None]) -> None:
+        self.engine.remove_sample_tap(tap)
+
+    @property
+    def sample_taps(self) -> tuple:
+        """The sample taps attached, in the order they are called."""
+        return self.engine.sample_taps
+
+    def add_jump_listener(self, fn: Callable[[int], None]) -> None:
+        """``fn(receipt_ns)`` at each clock jump, once what waited is cleared."""
+        self.engine.add_jump_listener(fn)
+
+    def remove_jump_listener(self, fn: Callable[[int], None]) -> None:
+        self.engine.remove_jump_listener(fn)
+
+    def set_prediction(self, predict: Callable) -> None:
+        """The prediction function in effect (the mode's: ``predict_one(s)`` of a wheel
+        model, ``evaluate_one(s, sf, pull)`` of a tractor model)."""
+        self.mode.set_prediction(predict)
+
+    def set_prediction_selector(self, selector) -> None:
+        """``selector(stamp_ns)`` -> the prediction function of an output at that stamp, or
+        None to keep the one in effect; None: no selector."""
+        self.mode.set_prediction_selector(selector)
+
+    def configured_prediction(self) -> Optional[Callable]:
+        """The prediction function of the configured parameters, or None (no model)."""
+        return self.mode.configured_prediction()
+
+    def build_prediction(self, params: Mapping[str, Any]) -> Callable:
+        """The prediction function for model parameters ``params``, built exactly as a
+        parameter change builds it (ParameterError, ModelError)."""
+        return self.mode.build_prediction(params)
+
+    @property
+    def prediction_model(self):
+        """The configured model the predictions come from (the tractor's in tractor mode),
+        or None."""
+        return self.mode.prediction_model
+
+    def identification_predictor(self, params: Mapping[str, Any]):
+        """What the online identifier fits in this mode (None: its one-wheel default)."""
+        return self.mode.identification_predictor(params)
 
     # ------------------------------------------------------------------ settings, model
-    def _apply_settings(self, s: CoreSettings) -> None:
-        self.settings = s
-        self._radius = s.rolling_radius_m
-        self._groups.rolling_radius = s.rolling_radius_m
-        self._tol = int(round(s.sync_tolerance_s * 1e9))
-        self._span = int(round(s.interpolation_span_s * 1e9))
-        self._jump = int(round(s.clock_jump_threshold_s * 1e9))
-        self._horizon = int(round(s.horizon_s * 1e9))
-        self._window = max(1, int(s.smoothing_window))
-        self._slips = collections.deque(maxlen=self._window)
-        self._stale_s = s.stale_timeout_s
-        if getattr(self, "tractor_mode", False):
-            self._slips_f = collections.deque(maxlen=self._window)
-            self._apply_radii()
-
     def model_parameters(self) -> Dict[str, Any]:
         """The model parameter set in use (or last proposed at start-up), paper units."""
         return dict(self.model_params)
@@ -442,7 +367,7 @@ class EstimatorCore:
         return prop
 
     def _propose(self, changes: Mapping[str, Any]) -> Proposal:
-        base = dict(getattr(self, "model_params", {}))
+        base = dict(self.model_params)
         model_changes = {k: v for k, v in changes.items() if k in PARAMETERS}
         for k, v in changes.items():
             if k in NODE_PARAMETERS:
@@ -456,22 +381,14 @@ class EstimatorCore:
                 raise ParameterError(f"parameter {ro[0]} is read-only (restart the node to "
                                      "change it)", ro[0])
             vp = validate_vehicle({**self.vehicle_params, **vehicle_changes})
-        # the rolling radii and the transfer source are per-message settings, not the model
-        model_side = [k for k in vehicle_changes if not k.endswith(
-            ("rolling_radius_m", "joints", "weight_transfer"))]
-        rebuild = self.tractor_mode and (bool(model_side) or self.tractor is None)
+        rebuild = self.mode.needs_model(vehicle_changes)
         if not model_changes and self.model is not None and not rebuild:
             return Proposal(dict(base), self.model, False, 0.0, vp)
         base.update(model_changes)
         p = validate(base)
         t0 = time.perf_counter()
-        if self.tractor_mode:
-            tractor = build_tractor(p, vp or self.vehicle_params)
-            tractor.table_error()           # measured once, off the per-message path
-            return Proposal(p, tractor.wheel_model("rear"), True,
-                            (time.perf_counter() - t0) * 1e3, vp, tractor)
-        m = build_model(p)
-        return Proposal(p, m, True, (time.perf_counter() - t0) * 1e3, vp)
+        model, own = self.mode.build(p, vp or self.vehicle_params)
+        return Proposal(p, model, True, (time.perf_counter() - t0) * 1e3, vp, own)
 
     def apply(self, proposal: Proposal, node_changes: Optional[Mapping[str, Any]] = None
               ) -> None:
@@ -482,25 +399,24 @@ class EstimatorCore:
             self.model_generation += 1
             self.model_error = ""
             self.solve_ms = proposal.solve_ms
-            self._predict = self.model.predict_one
-            self._slips.clear()
             if self.tractor_mode:
                 self.tractor = proposal.tractor
-                self._tpredict = proposal.tractor.evaluate_one
-                self._slips_f.clear()
+            self.mode.model_applied(proposal.model, proposal.tractor)
         if proposal.vehicle_params is not None:
             self.vehicle_params = dict(proposal.vehicle_params)
-            if self.tractor_mode:
-                self._apply_radii()
+            self.mode.apply_vehicle(self.vehicle_params)
         if node_changes:
             live = {k: v for k, v in node_changes.items() if k in LIVE_NODE_PARAMETERS}
             if live:
                 self.params.update(live)
-                self._apply_settings(CoreSettings.from_params(self.params))
+                s = self.settings = CoreSettings.from_params(self.params)
+                self.engine.configure(s.sync_tolerance_s, s.interpolation_span_s,
+                                      s.clock_jump_threshold_s, s.horizon_s)
+                self.mode.apply_settings(s)
         if self._soil is not None or proposal.identify is not None:
             self._apply_soil(proposal)
 
-    def input_stats(self, key: str) -> "_Input":
+    def input_stats(self, key: str) -> InputCounters:
         """The counters of input ``key`` ('wheel_speed', 'ground_speed', 'drawbar_force'):
         ``count``, ``used``, ``unused``, ``unmatched``, ``dropped_nonfinite``,
         ``decode_errors``, ``last_problem``, ``duplicates``, ``out_of_order``, ``future``,
@@ -520,38 +436,31 @@ class EstimatorCore:
                 q = self._position.incompatible_qos
                 q[policy] = q.get(policy, 0) + 1
             return
-        inp = self.inputs[INPUTS.index(key)]
-        inp.incompatible_qos[policy] = inp.incompatible_qos.get(policy, 0) + 1
+        self.inputs[INPUTS.index(key)].count_incompatible_qos(policy)
 
     # ------------------------------------------------------------------ identify, advice
-    # (docs/identification.md §10; the machinery is estimator.soil.SoilWiring, which hooks
-    # into the per-message path only when identify.enabled or advice.enabled is true)
-    def _init_soil(self, params: Mapping[str, Any]) -> None:
+    # (docs/identification.md §10; the machinery is estimator.soil.SoilWiring, attached
+    # through the extension points only when identify.enabled or advice.enabled is true)
+    @staticmethod
+    def _soil_config(params: Mapping[str, Any]):
         vals = identify_defaults()
         vals.update({k: params[k] for k in IDENTIFY_PARAMETERS if k in params})
         try:
-            settings = identify_settings(vals)
+            return vals, identify_settings(vals)
         except ParameterError as exc:
             raise ConfigurationError(str(exc), exc.name) from None
-        self._soil_values = vals
-        self._soil_settings = settings
-        if settings[0].enabled or settings[1].enabled:
-            from .soil import SoilWiring
-            self._soil = SoilWiring(self, *settings)
-            if settings[0].enabled and self.model is not None and self._soil.ident is None:
-                raise ConfigurationError(f"identify: {self._soil.error}", "identify.parameters")
 
     def _propose_soil(self, changes: Mapping[str, Any]):
         """Validate ``identify.*`` / ``advice.*`` changes (ParameterError); None: none."""
         ch = {k: v for k, v in changes.items() if k in IDENTIFY_PARAMETERS}
         if not ch:
             return None
-        vals = dict(getattr(self, "_soil_values", identify_defaults()))
+        vals = dict(self._soil_values)
         vals.update(ch)
         ident, advice = identify_settings(vals)
-        old = getattr(self, "_soil_settings", (None, None))[0]
+        old = self._soil_settings[0]
         if ident.enabled and self.model is not None and (
-                old is None or not old.enabled or ident.parameters != old.parameters):
+                not old.enabled or ident.parameters != old.parameters):
             from ..errors import CalibrationError
             from .soil import build_identifier
             try:     # what the identifier refuses (a name it cannot fit) is refused here
@@ -587,7 +496,7 @@ class EstimatorCore:
         this clock (``now`` [s], default the core's clock) and releases what is pending;
         ``receipt_ns`` is the log time of what it emits.  Nothing without identify.enabled."""
         if self._soil is not None:
-            self._soil.poll(self._clock() if now is None else now, receipt_ns)
+            self._soil.poll(self.clock() if now is None else now, receipt_ns)
 
     def finish(self, receipt_ns: Optional[int] = None) -> None:
         """The end of the inputs (the end of a bag, the node stopping): the online identifier
@@ -603,23 +512,16 @@ class EstimatorCore:
         the :class:`~tire_traction.analysis.identification.Estimate` in effect."""
         return self._soil
 
+    @property
+    def positioning(self):
+        """The :class:`~tire_traction.estimator.position.PositionWiring` (a
+        ``position_topic``), or None: its counters and ``summary()``."""
+        return self._position
+
     # ------------------------------------------------------------------ intake
     def wheel(self, buf, receipt_ns: int) -> None:
         """A wheel-speed message (raw CDR) received at ``receipt_ns``."""
-        inp = self.inputs[_WHEEL]
-        self._count(inp)
-        try:
-            r = self._dec_w(buf)
-            (omega, power), = self._groups.split(r)
-        except SignalError as exc:
-            self._problem(inp, exc)
-            return
-        eff = r.effort
-        if not math.isfinite(omega) or (eff is not None and not all(map(math.isfinite, eff))):
-            self._nonfinite(inp)
-            return
-        t = r.stamp_ns or receipt_ns
-        self._intake(inp, _WHEEL, t, (omega, power), receipt_ns)
+        self.mode.wheel(buf, receipt_ns)
 
     def position(self, buf, receipt_ns: int) -> None:
         """A NavSatFix message (raw CDR) received at ``receipt_ns`` (ignored without
@@ -629,696 +531,36 @@ class EstimatorCore:
 
     def ground(self, buf, receipt_ns: int) -> None:
         """A ground-speed message (raw CDR) received at ``receipt_ns``."""
-        self._scalar(_GROUND, self._dec_g, buf, receipt_ns)
+        self.engine.scalar(_GROUND, self._dec_g, buf, receipt_ns)
 
     def force(self, buf, receipt_ns: int) -> None:
         """A drawbar-force message (raw CDR) received at ``receipt_ns``."""
-        self._scalar(_FORCE, self._dec_f, buf, receipt_ns)
-
-    def _scalar(self, sig: int, decode, buf, receipt_ns: int) -> None:
-        """The intake of a one-value signal (ground speed [m/s], drawbar force [N])."""
-        inp = self.inputs[sig]
-        self._count(inp)
-        try:
-            t, x = decode(buf)
-        except SignalError as exc:
-            self._problem(inp, exc)
-            return
-        if not math.isfinite(x):
-            self._nonfinite(inp)
-            return
-        self._intake(inp, sig, t or receipt_ns, x, receipt_ns)
-
-    def _intake(self, inp: _Input, sig: int, t: int, v, rx: int) -> None:
-        """Latency, stamp checks, pairing of one decoded, finite sample (every input, both
-        modes).  The common case (a stamp newer than the last, not in the future, no jump
-        under way) skips ``_stamp``."""
-        i = inp.lat_i                       # the latency ring
-        inp.lat[i] = (rx - t) * 1e-9
-        inp.lat_i = i + 1 if i + 1 < _LATENCY_RING else 0
-        if inp.lat_n < _LATENCY_RING:
-            inp.lat_n += 1
-        last = inp.last_stamp
-        if (last is not None and t > last and inp.regressed_at is None and not inp.ceiling
-                and t <= rx + _FUTURE_NS):
-            inp.last_stamp = t
-        elif not self._stamp(inp, sig, t, v, rx):
-            return
-        self._dispatch(sig, t, v, rx)
-
-    def _count(self, inp: _Input) -> None:
-        inp.count += 1
-        inp.window_count += 1
-        inp.last_rx = self._clock()
-
-    @staticmethod
-    def _problem(inp: _Input, exc: Exception) -> None:
-        inp.decode_errors += 1
-        inp.problem_since += 1
-        inp.last_problem = str(exc)
-
-    @staticmethod
-    def _nonfinite(inp: _Input) -> None:
-        inp.dropped_nonfinite += 1
-        inp.nonfinite_since += 1
-
-    # ------------------------------------------------------------------ stamps, jumps
-    def _stamp(self, inp: _Input, sig: int, t: int, v, rx: int) -> bool:
-        """Duplicate / out-of-order / future / regression checks; True: process now."""
-        if inp.ceiling:                     # after clock_jump(): from the old time line?
-            if t > rx + self._jump:
-                inp.pre_jump_dropped += 1
-                return False
-            inp.ceiling = False
-        if inp.regressed_at is not None:
-            return self._hold(inp, sig, t, v, rx)
-        last = inp.last_stamp
-        if last is not None:
-            if t == last:
-                inp.duplicates += 1
-                return False
-            if t < last:
-                if last - t > self._jump:
-                    inp.regressed_at = rx
-                    inp.new_last = None
-                    return self._hold(inp, sig, t, v, rx)
-                inp.out_of_order += 1
-                return True
-        if t > rx + _FUTURE_NS and rx:
-            inp.future += 1
-            return True
-        inp.last_stamp = t
-        return True
-
-    def _hold(self, inp: _Input, sig: int, t: int, v, rx: int) -> bool:
-        if inp.new_last is not None and t == inp.new_last:
-            inp.duplicates += 1
-            return False
-        inp.new_last = t if inp.new_last is None else max(inp.new_last, t)
-        self._held.append((sig, t, v, rx))
-        active = [i for i in self.inputs if i.last_rx is not None and i.count > 0
-                  and i.last_stamp is not None]
-        if all(i.regressed_at is not None for i in active):
-            self._declare_jump(f"stamps of every input went back by more than "
-                               f"{self.settings.clock_jump_threshold_s:g} s", rx)
-        elif rx - inp.regressed_at > self._jump:
-            self._reset_input(inp)
-        return False
-
-    def _declare_jump(self, why: str, rx: int) -> None:
-        self.clock_jumps += 1
-        self.last_jump = why
-        self._clear_pending()
-        if self._soil is not None:
-            self._soil.clock_jump(rx)
-        held, self._held = self._held, []
-        for inp in self.inputs:
-            inp.last_stamp = inp.new_last
-            inp.regressed_at = None
-            inp.new_last = None
-        self._newest = _MIN
-        for sig, t, v, r in held:
-            self._dispatch(sig, t, v, r)
-
-    def _reset_input(self, inp: _Input) -> None:
-        k = self.inputs.index(inp)
-        inp.stamp_resets += 1
-        inp.last_stamp = inp.new_last
-        inp.regressed_at = None
-        inp.new_last = None
-        mine = [h for h in self._held if h[0] == k]
-        self._held = [h for h in self._held if h[0] != k]
-        ser = {_WHEEL: self._ser_w, _GROUND: self._ser_g, _FORCE: self._ser_f}[k]
-        inp.unused += ser.clear()
-        for sig, t, v, r in mine:
-            self._dispatch(sig, t, v, r)
+        self.engine.scalar(_FORCE, self._dec_f, buf, receipt_ns)
 
     def clock_jump(self, receipt_ns: int, why: str = "ROS time jumped back") -> None:
         """Declare a clock jump now (the node's time-jump callback): clear what waits to be
         paired; until each input delivers a sample stamped no later than its receipt time
         plus the threshold, its samples stamped later are from before the jump (in flight
         when the clock went back: dropped, counted ``pre_jump_dropped``)."""
-        self.clock_jumps += 1
-        self.last_jump = why
-        self._clear_pending()
-        if self._soil is not None:
-            self._soil.clock_jump(receipt_ns)
-        self._held = []
-        for inp in self.inputs:
-            inp.last_stamp = None
-            inp.regressed_at = None
-            inp.new_last = None
-            inp.ceiling = True
-        self._newest = _MIN
-
-    def _clear_pending(self) -> None:
-        ref = self.inputs[_GROUND if self._ref_is_ground else _WHEEL]
-        ref.unmatched += len(self._pend)
-        self._pend = []
-        self._pend_f = []
-        self.inputs[_WHEEL].unused += self._ser_w.clear()
-        self.inputs[_GROUND].unused += self._ser_g.clear()
-        self.inputs[_FORCE].unused += self._ser_f.clear()
-        self._slips.clear()
-        if self._position is not None:
-            self._position.clear()
-
-    # ------------------------------------------------------------------ pairing
-    def _dispatch(self, sig: int, t: int, v, rx: int) -> None:
-        # a sample may settle what waits for its signal up to its stamp, but never beyond the
-        # newest in-order stamp of that signal (a future-stamped glitch settles nothing)
-        if t > self._newest and not (rx and t > rx + _FUTURE_NS):
-            self._newest = t
-        if sig == _FORCE:
-            self._ser_f.add(t, v)
-            pf = self._pend_f
-            if pf:
-                upto = min(t, self.inputs[_FORCE].last_stamp or t)
-                if pf[0][0] <= upto:
-                    self._resolve_force(upto)
-                if upto < t:                   # a future stamp: settles its own stamp only
-                    self._resolve_exact(pf, t, self._resolve_force)
-        elif (sig == _GROUND) == self._ref_is_ground:
-            self._on_reference(t, v, rx)
-        else:
-            ser = self._ser_w if sig == _WHEEL else self._ser_g
-            ser.add(t, v)
-            pend = self._pend
-            if pend:
-                upto = min(t, self.inputs[sig].last_stamp or t)
-                if pend[0][0] <= upto:
-                    self._resolve_reference(upto)
-                if upto < t:
-                    self._resolve_exact(pend, t, self._resolve_reference)
-        self._since_prune += 1
-        if self._since_prune >= _PRUNE_EVERY:
-            self._prune()
-
-    @staticmethod
-    def _resolve_exact(pend: list, t: int, resolve) -> None:
-        """Resolve the waiting entries stamped exactly t (behind a future-stamped sample)."""
-        i = bisect.bisect_left(pend, (t,))
-        j = i
-        while j < len(pend) and pend[j][0] == t:
-            j += 1
-        if j > i:
-            head, pend[:] = pend[:i], pend[i:]
-            resolve(t)
-            pend[:0] = head
-
-    def _ready(self, k: int, t: int, series: _Series) -> bool:
-        """Whether signal k can be evaluated at t: it has delivered an in-order sample stamped
-        at or after t, or a sample stamped exactly t (a future-stamped one included)."""
-        last = self.inputs[k].last_stamp
-        if last is not None and last >= t:
-            return True
-        ts = series.t
-        i = bisect.bisect_left(ts, t)
-        return i < len(ts) and ts[i] == t
-
-    def _on_reference(self, t: int, v, rx: int) -> None:
-        k = _WHEEL if self._ref_is_ground else _GROUND
-        partner = self._ser_w if self._ref_is_ground else self._ser_g
-        val = _WAIT
-        if self._ready(k, t, partner):
-            val, off = _at(partner, t, self._tol, self._span)
-        if val is _WAIT or val is _AFTER:
-            pend = self._pend
-            if not pend or t >= pend[-1][0]:
-                pend.append((t, v, rx))
-            else:
-                bisect.insort(pend, (t, v, rx))
-            return
-        self._pair(t, v, val, off, rx)
-
-    def _resolve_reference(self, upto: int) -> None:
-        pend = self._pend
-        partner = self._ser_w if self._ref_is_ground else self._ser_g
-        k = 0
-        while k < len(pend) and pend[k][0] <= upto:
-            t, v, rx = pend[k]
-            val, off = _at(partner, t, self._tol, self._span)
-            self._pair(t, v, val, off, rx)
-            k += 1
-        del pend[:k]
-
-    def _match(self, ref, other, off: int):
-        """The counters of one reference sample and the partner value ``_at`` gave it:
-        (ground speed, wheel value), or None when unmatched (both modes)."""
-        ref_inp = self.inputs[_GROUND if self._ref_is_ground else _WHEEL]
-        if other is _NONE or other is _AFTER or other is _WAIT:
-            ref_inp.unmatched += 1
-            return None
-        ref_inp.used += 1
-        self._offsets[self._off_i] = off * 1e-9
-        self._off_i = (self._off_i + 1) % _LATENCY_RING
-        if self._off_n < _LATENCY_RING:
-            self._off_n += 1
-        return (ref, other) if self._ref_is_ground else (other, ref)
-
-    def _pair(self, t: int, ref, other, off: int, rx: int) -> None:
-        m = self._match(ref, other, off)
-        if m is not None:
-            v, (omega, power) = m
-            self._emit_slip(t, omega, v, power, rx)
-
-    def _emit_slip(self, t: int, omega: float, v: float, power: float, rx: int) -> None:
-        s, status = slip_ratio(omega, v, self._radius)
-        self.pairs += 1
-        if status is not _OK:
-            self.status_counts[status.name] += 1
-            self._slips.clear()
-            return
-        self.status_counts["OK"] += 1
-        if self._window > 1:
-            sl = self._slips
-            sl.append(s)
-            s = sum(sl) / len(sl)
-        if s < self.slip_min:
-            self.slip_min = s
-        if s > self.slip_max:
-            self.slip_max = s
-        out = self._out_slip
-        if out is not None:
-            out(t, rx, s, omega * self._radius, v)
-        if self.model is not None:
-            f, e = self._predict(s)
-            if self._out_pnt is not None:
-                self._out_pnt(t, rx, f)
-            if self._out_peff is not None:
-                self._out_peff(t, rx, e)
-        f = self._force_at((t, v, power, rx))
-        if f is not _WAIT and f is not _NONE:
-            self._emit_measured(t, f, v, power, rx)
-
-    def _force_at(self, item: tuple):
-        """The drawbar force [N] at ``item``'s stamp (its first field) for the measured
-        outputs: the value; ``_NONE`` (counted unmatched); or ``_WAIT``: ``item`` is queued
-        until the force arrives (``_resolve_force``).  Both modes."""
-        t = item[0]
-        fval = _WAIT
-        last = self.inputs[_FORCE].last_stamp          # (_ready, its common case inlined)
-        if (last is not None and last >= t) or self._ready(_FORCE, t, self._ser_f):
-            fval, _ = _at(self._ser_f, t, self._tol, self._span)
-        if fval is _WAIT or fval is _AFTER:
-            pf = self._pend_f
-            if not pf or t >= pf[-1][0]:
-                pf.append(item)
-            else:
-                bisect.insort(pf, item)
-            return _WAIT
-        if fval is _NONE:
-            self.inputs[_FORCE].unmatched += 1
-        return fval
-
-    def _resolve_force(self, upto: int) -> None:
-        """Settle the queued outputs stamped up to ``upto`` with the force at their stamp
-        (``_force_settled``: the mode's measured outputs; unmatched ones counted)."""
-        pf = self._pend_f
-        settled = self._force_settled
-        k = 0
-        while k < len(pf) and pf[k][0] <= upto:
-            item = pf[k]
-            fval, _ = _at(self._ser_f, item[0], self._tol, self._span)
-            if fval is _NONE or fval is _WAIT or fval is _AFTER:
-                self.inputs[_FORCE].unmatched += 1
-                fval = _NONE
-            settled(item, fval)
-            k += 1
-        del pf[:k]
-
-    def _force_settled(self, item: tuple, f) -> None:
-        if f is not _NONE:
-            t, v, power, rx = item
-            self._emit_measured(t, f, v, power, rx)
-
-    def _emit_measured(self, t: int, f: float, v: float, power: float, rx: int) -> None:
-        if self._out_mnt is not None:
-            self._out_mnt(t, rx, f)
-        if power == power and power > 0.0:
-            eta = f * v / power
-            if math.isfinite(eta) and self._out_meff is not None:
-                self._out_meff(t, rx, eta)
-
-    def _prune(self) -> None:
-        """Drop partner samples no output can need any more (older than the newest reference
-        stamp by ``_RETAIN`` + the interpolation span, and than anything waiting), counting
-        the unused ones; drop waiting samples ``horizon_s`` behind the newest stamp.  Runs
-        every ``_PRUNE_EVERY`` dispatched samples."""
-        self._since_prune = 0
-        ser_w, ser_g, ser_f = self._ser_w, self._ser_g, self._ser_f
-        ins = self.inputs
-        ref = ins[_GROUND if self._ref_is_ground else _WHEEL].last_stamp
-        if ref is not None and (len(ser_w.t) > 64 or len(ser_g.t) > 64 or len(ser_f.t) > 64):
-            keep = ref - _RETAIN - self._span - self._tol
-            if self._pend:
-                keep = min(keep, self._pend[0][0] - self._span - self._tol)
-            # (hot path: prune() only where it drops a batch, i.e. the _PRUNE_BATCH-th oldest
-            # sample is prunable; most messages leave every series alone)
-            tw, tg, tf = ser_w.t, ser_g.t, ser_f.t
-            b = _PRUNE_BATCH
-            if len(tw) > b and tw[b] < keep:
-                ins[_WHEEL].unused += ser_w.prune(keep)
-            if len(tg) > b and tg[b] < keep:
-                ins[_GROUND].unused += ser_g.prune(keep)
-            if len(tf) > b:
-                kf = keep if not self._pend_f else min(keep, self._pend_f[0][0] - self._span
-                                                       - self._tol)
-                if tf[b] < kf:
-                    ins[_FORCE].unused += ser_f.prune(kf)
-        lim = self._newest - self._horizon - self._tol
-        pend = self._pend
-        if pend and pend[0][0] < lim:
-            k = bisect.bisect_left(pend, (lim,))
-            ins[_GROUND if self._ref_is_ground else _WHEEL].unmatched += k
-            del pend[:k]
-        pf = self._pend_f
-        if pf and pf[0][0] < lim:
-            k = bisect.bisect_left(pf, (lim,))
-            ins[_FORCE].unmatched += k
-            if self._fallback:
-                for item in pf[:k]:
-                    self._emit_tractor(item[0], item[3], item[4], item[5], math.nan)
-            del pf[:k]
-
-    # ------------------------------------------------------------------ tractor mode
-    def _tractor_groups(self, s: CoreSettings) -> WheelGroups:
-        """The wheel groups of tractor mode: (rear joints[, front joints])."""
-        vp = self.vehicle_params
-        if s.wheel_type != "joint_state":
-            raise ConfigurationError("vehicle.kind tractor needs wheel_speed_type joint_state "
-                                     "(the wheel speeds of each axle)", "wheel_speed_type")
-        rear = tuple(vp["axle.rear.joints"] or ())
-        if not rear:
-            raise ConfigurationError("vehicle.kind tractor needs axle.rear.joints: the "
-                                     "JointState names of the rear wheels", "axle.rear.joints")
-        front = tuple(vp["axle.front.joints"] or ())
-        return WheelGroups((rear, front) if front else (rear,), s.rolling_radius_m)
-
-    def _init_tractor(self) -> None:
-        """Tractor mode: its per-message methods, outputs and counters."""
-        self._front_measured = bool(self.vehicle_params["axle.front.joints"])
-        self._tpredict = None
-        self._slips_f = collections.deque(maxlen=self._window)
-        e = self._emit
-        self._out_pull = e.get("predicted_drawbar_pull")
-        self._out_te = e.get("predicted_tractive_efficiency")
-        self._out_mte = e.get("measured_tractive_efficiency")
-        self._out_slip_r = e.get("axle_rear_slip")
-        self._out_nt_r = e.get("axle_rear_predicted_net_traction")
-        self._apply_radii()
-        self.wheel = self._wheel_tractor
-        self._pair = self._pair_tractor
-        self._force_settled = self._force_settled_tractor
-        self.vehicle_counts = {"predictions": 0, "from_measured_pull": 0, "fixed_point": 0,
-                               "clamped": 0, "not_converged": 0}
-        self.vehicle_last = None          # (front load, rear load, evaluations, pull used)
-        self.vehicle_max_evaluations = 0
-        self.vehicle_problem = ""
-
-    def _apply_radii(self) -> None:
-        """The live vehicle settings of the per-message path: radii, lead, which axle is
-        driven, the weight-transfer source (after a start or an accepted change)."""
-        vp = self.vehicle_params
-        r = self.params["rolling_radius_m"]
-        rr, rf = vp["axle.rear.rolling_radius_m"], vp["axle.front.rolling_radius_m"]
-        self._radius = self._r_rear = float(r if rr is None else rr)
-        self._r_front = float(r if rf is None else rf)
-        self._lead = float(vp["vehicle.front_lead"])
-        self._lead1 = 1.0 + self._lead
-        self._front_wheels = int(vp["axle.front.wheels"])
-        self._front_driven = bool(vp["axle.front.driven"]) and self._front_wheels > 0
-        self._transfer_measured = vp["vehicle.weight_transfer"] == "measured"
-        self._fallback = self._transfer_measured
-        e = getattr(self, "_emit", None)
-        if e is not None:
-            on = self._front_wheels > 0
-            self._out_slip_f = e.get("axle_front_slip") if on else None
-            self._out_nt_f = e.get("axle_front_predicted_net_traction") if on else None
-
-    def _wheel_tractor(self, buf, receipt_ns: int) -> None:
-        """A wheel-speed JointState with the joints of both axles (tractor mode)."""
-        inp = self.inputs[_WHEEL]
-        self._count(inp)
-        try:
-            r = self._dec_w(buf)
-            g = self._groups.split(r)
-        except SignalError as exc:
-            self._problem(inp, exc)
-            return
-        wr, power = g[0]
-        if self._front_measured:
-            wf, pf = g[1]
-            if self._front_driven:
-                power += pf
-            ok = math.isfinite(wr) and math.isfinite(wf)
-        else:
-            wf = math.nan
-            if self._front_driven:
-                power = math.nan          # the front axle's input power is not measured
-            ok = math.isfinite(wr)
-        eff = r.effort
-        if not ok or (eff is not None and not all(map(math.isfinite, eff))):
-            self._nonfinite(inp)
-            return
-        self._intake(inp, _WHEEL, r.stamp_ns or receipt_ns, (wr, power, wf), receipt_ns)
-
-    def _pair_tractor(self, t: int, ref, other, off: int, rx: int) -> None:
-        m = self._match(ref, other, off)
-        if m is not None:
-            self._emit_slip_tractor(t, m[1], m[0], rx)
-
-    def _emit_slip_tractor(self, t: int, w: tuple, v: float, rx: int) -> None:
-        wr, power, wf = w
-        rr = self._r_rear
-        s, status = slip_ratio(wr, v, rr)
-        self.pairs += 1
-        if status is not SlipStatus.OK:
-            self.status_counts[status.name] += 1
-            self._slips.clear()
-            self._slips_f.clear()
-            return
-        self.status_counts["OK"] += 1
-        sf = math.nan
-        vf = math.nan
-        if self._front_measured:
-            vf = wf * self._r_front
-            sf = 1.0 - v / vf if vf > 0.0 else math.nan
-        if self._window > 1:
-            sl = self._slips
-            sl.append(s)
-            s = sum(sl) / len(sl)
-            if sf == sf:
-                slf = self._slips_f
-                slf.append(sf)
-                sf = sum(slf) / len(slf)
-        if s < self.slip_min:
-            self.slip_min = s
-        if s > self.slip_max:
-            self.slip_max = s
-        vr = wr * rr
-        if self._out_slip is not None:
-            self._out_slip(t, rx, s, vr, v)
-        if self._out_slip_r is not None:
-            self._out_slip_r(t, rx, s, vr, v)
-        if self._out_slip_f is not None:
-            if sf == sf:
-                self._out_slip_f(t, rx, sf, vf, v)
-            elif self._front_driven:        # the lead rule, as the model applies it
-                self._out_slip_f(t, rx, front_slip_from_lead(s, self._lead), vr * self._lead1, v)
-        if not self._transfer_measured:
-            self._emit_tractor(t, rx, s, sf, math.nan)
-        item = (t, v, power, rx, s, sf)
-        f = self._force_at(item)
-        if f is not _WAIT:
-            self._force_settled_tractor(item, f)
-
-    def _force_settled_tractor(self, item: tuple, f) -> None:
-        t, v, power, rx, s, sf = item
-        if f is not _NONE:
-            self._emit_measured_tractor(t, f, v, power, rx, s, sf)
-        elif self._transfer_measured:
-            self._emit_tractor(t, rx, s, sf, math.nan)
-
-    def _emit_measured_tractor(self, t: int, f: float, v: float, power: float, rx: int,
-                               s: float, sf: float) -> None:
-        if self._out_mnt is not None:
-            self._out_mnt(t, rx, f)
-        if power == power and power > 0.0:
-            eta = f * v / power
-            if math.isfinite(eta) and self._out_mte is not None:
-                self._out_mte(t, rx, eta)
-        if self._transfer_measured:
-            self._emit_tractor(t, rx, s, sf, f)
-
-    def _emit_tractor(self, t: int, rx: int, s: float, sf: float, pull: float) -> None:
-        """The tractor's prediction at rear slip s (front slip sf, NaN: from the lead) with
-        the weight transfer of ``pull`` (NaN: the fixed point)."""
-        tp = self._tpredict
-        if tp is None:
-            return
-        vc = self.vehicle_counts
-        try:
-            p, te, _sfu, ntf, wf, ntr, wr, ntw, effw, n, clamped = tp(s, sf, pull)
-        except ModelError as exc:
-            vc["not_converged"] += 1
-            self.vehicle_problem = str(exc)
-            return
-        vc["predictions"] += 1
-        vc["from_measured_pull" if n == 0 else "fixed_point"] += 1
-        if clamped:
-            vc["clamped"] += 1
-        if n > self.vehicle_max_evaluations:
-            self.vehicle_max_evaluations = n
-        self.vehicle_last = (wf, wr, n, pull)
-        if self._out_pnt is not None:
-            self._out_pnt(t, rx, ntw)
-        if self._out_peff is not None:
-            self._out_peff(t, rx, effw)
-        if self._out_pull is not None:
-            self._out_pull(t, rx, p)
-        if self._out_te is not None:
-            self._out_te(t, rx, te)
-        if self._out_nt_f is not None:
-            self._out_nt_f(t, rx, ntf, 0.0, wf)
-        if self._out_nt_r is not None:
-            self._out_nt_r(t, rx, ntr, 0.0, wr)
-
-    def _vehicle_status(self) -> Status:
-        vp = self.vehicle_params
-        vc = self.vehicle_counts
-        last = self.vehicle_last
-        tm = self.tractor
-        err = max((e["net_n"] for e in tm.table_error().values()), default=0.0) \
-            if tm is not None else math.nan
-        vals = [("kind", vp["vehicle.kind"]), ("weight_transfer", vp["vehicle.weight_transfer"]),
-                ("front_slip", "measured" if self._front_measured else
-                 ("lead" if self._front_driven else "not used (undriven)")),
-                ("front_lead", f"{vp['vehicle.front_lead']:g}"),
-                ("wheelbase_m", f"{vp['vehicle.wheelbase_m']:g}"),
-                ("hitch_height_m", f"{vp['vehicle.hitch_height_m']:g}"),
-                ("front_static_load_n", f"{vp['axle.front.static_load_kn'] * 1e3:.6g}"),
-                ("rear_static_load_n", f"{vp['axle.rear.static_load_kn'] * 1e3:.6g}"),
-                ("front_load_n", f"{last[0]:.6g}" if last else "nan"),
-                ("rear_load_n", f"{last[1]:.6g}" if last else "nan"),
-                ("evaluations", last[2] if last else 0),
-                ("max_evaluations", self.vehicle_max_evaluations),
-                *[(k, v) for k, v in vc.items()],
-                ("load_table_nodes", tm.nodes if tm is not None else 0),
-                ("load_table_error_n", f"{err:.3g}"),
-                ("last_problem", self.vehicle_problem)]
-        level, msg = LEVEL_OK, "tractor"
-        if tm is None:
-            level, msg = LEVEL_ERROR, f"no tractor model: {self.model_error}"
-        elif vc["not_converged"]:
-            level, msg = LEVEL_WARN, (f"{vc['not_converged']} prediction(s) without a "
-                                      f"converged weight transfer: {self.vehicle_problem}")
-        elif vc["clamped"]:
-            level, msg = LEVEL_WARN, (f"{vc['clamped']} prediction(s) with a wheel load "
-                                      "outside the load table (clamped to its end)")
-        return Status("vehicle", level, msg, vals)
+        self.engine.clock_jump(receipt_ns, why)
 
     # ------------------------------------------------------------------ diagnostics
     @property
     def unpaired(self) -> Dict[str, int]:
         """Samples waiting now: reference samples and outputs waiting for a force."""
-        return {"reference": len(self._pend), "force": len(self._pend_f)}
+        return self.engine.unpaired
 
     def statuses(self, now: Optional[float] = None) -> List[Status]:
         """The /diagnostics statuses (ROS-free); resets the per-period counters."""
-        now = self._clock() if now is None else now
-        out: List[Status] = []
-        tol_s = self.settings.sync_tolerance_s
-        lats = [i.latency_median() for i in self.inputs]
-        fin = [x for x in lats if math.isfinite(x)]
-        base = min(fin) if fin else math.nan
-        for inp, lat in zip(self.inputs, lats):
-            dt = max(1e-9, now - inp.window_start)
-            rate = inp.window_count / dt
-            age = None if inp.last_rx is None else now - inp.last_rx
-            skew = lat - base if math.isfinite(lat) else math.nan
-            level, msg = LEVEL_OK, "ok"
-            if age is None:
-                level, msg = LEVEL_STALE, "no message received yet"
-                if inp.incompatible_qos:
-                    pol = ", ".join(f"{k} ({n}×)" for k, n in inp.incompatible_qos.items())
-                    level, msg = LEVEL_ERROR, (f"no message: a publisher's QoS is "
-                                               f"incompatible ({pol})")
-            elif age > self._stale_s:
-                level, msg = LEVEL_STALE, f"stale: no message for {age:.2f} s"
-            elif inp.problem_since:
-                level, msg = LEVEL_WARN, (f"{inp.problem_since} message(s) without a usable "
-                                          f"value since the last report: {inp.last_problem}")
-                if inp.problem_since >= inp.window_count:
-                    level = LEVEL_ERROR
-            elif inp.nonfinite_since:
-                level, msg = LEVEL_WARN, (f"{inp.nonfinite_since} non-finite sample(s) "
-                                          "dropped since the last report")
-            elif math.isfinite(skew) and skew > tol_s:
-                level, msg = LEVEL_WARN, (f"stamps {skew * 1e3:.0f} ms later than the other "
-                                          f"inputs' (receipt - stamp): more than the sync "
-                                          f"tolerance {tol_s * 1e3:g} ms; check its clock")
-            elif inp.incompatible_qos:
-                pol = ", ".join(f"{k} ({n}×)" for k, n in inp.incompatible_qos.items())
-                level, msg = LEVEL_WARN, f"a publisher with incompatible QoS: {pol}"
-            vals = [("topic", inp.topic), ("rate_hz", f"{rate:.2f}"),
-                    ("age_s", "inf" if age is None else f"{age:.3f}"),
-                    ("received", inp.count), ("used", inp.used), ("unused", inp.unused),
-                    ("unmatched", inp.unmatched),
-                    ("dropped_nonfinite", inp.dropped_nonfinite),
-                    ("duplicates", inp.duplicates), ("out_of_order", inp.out_of_order),
-                    ("future_stamps", inp.future), ("decode_errors", inp.decode_errors),
-                    ("last_problem", inp.last_problem),
-                    ("latency_median_s", f"{lat:.4f}" if math.isfinite(lat) else "nan"),
-                    ("stamp_resets", inp.stamp_resets),
-                    ("pre_jump_dropped", inp.pre_jump_dropped),
-                    ("incompatible_qos", sum(inp.incompatible_qos.values())),
-                    ("incompatible_qos_policy", ",".join(inp.incompatible_qos))]
-            out.append(Status(f"input {inp.name}", level, msg, vals))
-            inp.window_count = 0
-            inp.window_start = now
-            inp.nonfinite_since = 0
-            inp.problem_since = 0
-        sc = self.status_counts
-        have = self.slip_min <= self.slip_max
-        n = self._off_n
-        off = sorted(self._offsets[:n])
-        off_med = 0.5 * (off[(n - 1) // 2] + off[n // 2]) if n else math.nan
-        level, msg = LEVEL_OK, "ok" if have else "no valid slip yet"
-        if self.clock_jumps > self._jump_reported:
-            level, msg = LEVEL_WARN, (f"clock jump ({self.last_jump}): pairing restarted, "
-                                      "nothing paired across it")
-            self._jump_reported = self.clock_jumps
-        elif math.isfinite(off_med) and off_med > tol_s:
-            level, msg = LEVEL_WARN, (f"median stamp offset of paired samples "
-                                      f"{off_med * 1e3:.0f} ms > sync tolerance")
-        out.append(Status("slip", level, msg, [
-            ("min", f"{self.slip_min:.6f}" if have else "nan"),
-            ("max", f"{self.slip_max:.6f}" if have else "nan"),
-            ("pairs", self.pairs), *[(f"status_{k.lower()}", v) for k, v in sc.items()],
-            ("unpaired_reference", len(self._pend)), ("unpaired_force", len(self._pend_f)),
-            ("reference", self.settings.slip_reference),
-            ("stamp_offset_median_s", f"{off_med:.4f}" if n else "nan"),
-            ("clock_jumps", self.clock_jumps), ("last_clock_jump", self.last_jump),
-            ("smoothing_window", self._window)]))
-        if self.model is not None:
-            c = getattr(self.model, "contact", None)
-            vals = [("generation", self.model_generation), ("solve_ms", f"{self.solve_ms:.2f}"),
-                    ("kind", self.model_params.get("model.kind", "")),
-                    ("model", getattr(self.model, "name", "")),
-                    ("deformation", self.model_params.get("model.deformation", "")),
-                    ("rejected_changes", self.rejected_changes),
-                    ("last_rejection", self.last_rejection)]
-            if c is not None:
-                for k in ("contact_length", "contact_width", "area", "deflection", "sinkage"):
-                    vals.append((k, f"{float(getattr(c, k)):.6g}"))
-            out.append(Status("model", LEVEL_OK, "solved", vals))
-        else:
-            out.append(Status("model", LEVEL_ERROR, f"no model: {self.model_error}",
-                              [("rejected_changes", self.rejected_changes),
-                               ("last_rejection", self.last_rejection)]))
-        if self.tractor_mode:
-            out.append(self._vehicle_status())
+        now = self.clock() if now is None else now
+        s = self.settings
+        out = input_statuses(self.inputs, now, s.sync_tolerance_s, s.stale_timeout_s)
+        out.append(slip_status(self.counters, self.engine.unpaired, s.slip_reference,
+                               self.mode.window, s.sync_tolerance_s))
+        out.append(model_status(self.model, self.model_params, self.model_generation,
+                                self.solve_ms, self.model_error, self.rejected_changes,
+                                self.last_rejection))
+        out += self.mode.statuses(self.model_error)
         if self._position is not None:
             out += self._position.statuses()
         if self._soil is not None:

@@ -1,18 +1,22 @@
 """The estimator's inputs: their keys and message types, ROS-free and light.
 
 The node subscribes to these before it imports the core and the model (docs/node.md,
-"Start-up"), so this module imports nothing but :mod:`tire_traction.signals.types`.
+"Start-up"), so this module imports nothing but :mod:`tire_traction.signals.types` and the
+signal vocabulary (:mod:`tire_traction.signals.vocabulary`).
 """
 from __future__ import annotations
 
 from typing import Dict, Mapping
 
 from ..signals.types import GROUND_SPEED_TYPES, JOINT_STATE, TWIST_STAMPED, WRENCH_STAMPED
+from ..signals.vocabulary import Signal
 
-__all__ = ["INPUTS", "input_types"]
+__all__ = ["INPUTS", "INPUT_SIGNALS", "input_types"]
 
-#: the input keys, in the order of the core's input counters
+#: the input keys, in the order of the core's input counters (and of its statuses)
 INPUTS = ("wheel_speed", "ground_speed", "drawbar_force")
+#: the signal of each input key, in the order of :data:`INPUTS`
+INPUT_SIGNALS = (Signal.WHEEL, Signal.GROUND, Signal.FORCE)
 
 
 def input_types(params: Mapping[str, object]) -> Dict[str, str]:

@@ -309,8 +309,7 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
     segmentation (:class:`~tire_traction.analysis.segmentation.StreamingSegmenter`, its
     default options with the core's rolling radius), which says which stamps lie in a pass.
     ``identify.*`` / ``advice.*`` are off.  Raises BagError, ConfigurationError."""
-    from ..analysis.segmentation import (FORCE, GROUND, TORQUE, WHEEL, SegmentationConfig,
-                                         StreamingSegmenter)
+    from ..analysis.segmentation import TORQUE, WHEEL, SegmentationConfig, StreamingSegmenter
     from ..errors import SegmentationError
 
     p = {k: v for k, v in params.items() if not k.startswith(("identify.", "advice."))}
@@ -338,14 +337,13 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
         clock_s = [0.0]
         core = EstimatorCore(p, emit, topics, clock=lambda: clock_s[0])
         seg = StreamingSegmenter(SegmentationConfig(
-            rolling_radius_m=float(core._r_rear if tractor else core.settings.rolling_radius_m)
-        ), process_every=1 << 62)
+            rolling_radius_m=core.slip_radius_m), process_every=1 << 62)
         a_s, a_t, a_v = seg.appenders()
-        inner = core._dispatch
         nan = math.nan
 
-        def dispatch(sig, t, v, rx):           # every sample the core accepts
-            if sig == 0:
+        def tap(sample):                       # every sample the core accepts
+            sig, t, v, _rx = sample
+            if sig == WHEEL:
                 omega, power = v[0], v[1]
                 a_s(WHEEL)
                 a_t(t)
@@ -354,12 +352,11 @@ def collect_bag(bag_path, params: Mapping[str, Any], *, namespace: str = "",
                     a_s(TORQUE)
                     a_t(t)
                     a_v(power / omega if omega else nan)
-            else:
-                a_s(GROUND if sig == 1 else FORCE)
+            else:                              # GROUND, FORCE: the segmenter's codes too
+                a_s(sig)
                 a_t(t)
                 a_v(v)
-            inner(sig, t, v, rx)
-        core._dispatch = dispatch
+        core.add_sample_tap(tap)
         handlers = _handlers(session, core)
         handle = {topic: h[1] for topic, h in handlers.items()}
 

@@ -23,11 +23,12 @@ more than ``clock_jump_threshold_s`` older than the newest restarts the position
 (``stamp_resets``: the fixes kept and the estimates waiting are dropped).  A clock jump of
 the core clears what waits, as it clears the other inputs.
 
-The core hooks this in only when ``position_topic`` is set (the node: default ``fix``;
+The core attaches this only when ``position_topic`` is set (the node: default ``fix``;
 ``tire-traction estimate``: when the bag has that topic): it wraps the core's slip emitter
-(an instance attribute, as :mod:`.soil` does), so without a position input the per-message
-path is the one it always was.  The ``input position`` diagnostic status appears once a
-fix message has been received (or a publisher's QoS was incompatible).
+(``EstimatorCore.outputs``) and listens to its clock jumps, both extension points of the
+core, so without a position input the per-message path is the one it always was.  The
+``input position`` diagnostic status appears once a fix message has been received (or a
+publisher's QoS was incompatible).
 """
 from __future__ import annotations
 
@@ -38,6 +39,7 @@ from typing import List, Optional
 from ..errors import SignalError
 from ..signals import NAV_SAT_FIX, make_decoder
 from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
+from .pairing import AFTER, NONE, WAIT, Series, value_at
 
 __all__ = ["PositionWiring"]
 
@@ -53,14 +55,12 @@ class PositionWiring:
     without one), ``last_problem``.
     """
 
-    def __init__(self, core, pairing, topic: str = "fix", span_s: float = 1.0):
-        # the core's own pairing rule, handed in (this module imports no core):
-        # (series class, at(series, t, tol, span), its three no-value sentinels)
-        _Series, self._at, self._no = pairing[0], pairing[1], pairing[2:]
-        self.core = core
+    def __init__(self, core, topic: str = "fix", span_s: float = 1.0):
+        # the core's own pairing rule; its engine's tolerances read per use (they are live)
+        self._eng = core.engine
         self.topic = topic
         self._dec = make_decoder("position", NAV_SAT_FIX)
-        self._series = _Series(self)     # counts self.used (the fixes that served)
+        self._series = Series(self)     # counts self.used (the fixes that served)
         self._meta = {}                # stamp -> (status, service, covariance type)
         self._pend: List[tuple] = []   # estimates waiting: (t, rx)
         self._last: Optional[int] = None   # newest in-order fix stamp
@@ -77,14 +77,25 @@ class PositionWiring:
         #: the first and the newest position given to an estimate: (stamp [ns], status,
         #: latitude [deg], longitude [deg], altitude [m]), or None
         self.first_position = self.last_position = None
-        self._emit = core._emit.get("position")
-        inner = core._out_slip
-        self._inner = inner
-        if inner is not None and self._emit is not None:
-            def slip(t, rx, *values):
-                inner(t, rx, *values)
-                self._estimate(t, rx)
-            core._out_slip = slip
+        self._emit = core.outputs.get("position")
+        self._core = core
+        self._wrapped = core.outputs.get("slip") is not None and self._emit is not None
+        if self._wrapped:
+            core.outputs.wrap("slip", self._wrap_slip)
+        core.add_jump_listener(self._jumped)
+
+    def _wrap_slip(self, inner):
+        """The slip emitter's wrapper: each estimate asks for its position."""
+        if inner is None:
+            return None
+
+        def slip(t, rx, *values):
+            inner(t, rx, *values)
+            self._estimate(t, rx)
+        return slip
+
+    def _jumped(self, receipt_ns: int) -> None:
+        self.clear()
 
     # ------------------------------------------------------------------ intake
     def fix(self, buf, receipt_ns: int) -> None:
@@ -111,7 +122,7 @@ class PositionWiring:
                 self.duplicates += 1
                 return
             if t < last:
-                if last - t > self.core._jump:
+                if last - t > self._eng.jump_ns:
                     self.stamp_resets += 1
                     self.clear()
                     last = None
@@ -128,7 +139,7 @@ class PositionWiring:
         self._prune()
 
     def _estimate(self, t: int, rx: int) -> None:
-        if self._newest_est is not None and t < self._newest_est - self.core._jump:
+        if self._newest_est is not None and t < self._newest_est - self._eng.jump_ns:
             self.clear()                          # the estimates' time line went back
         if self._newest_est is None or t > self._newest_est:
             self._newest_est = t
@@ -140,7 +151,7 @@ class PositionWiring:
                 pend.append((t, rx))
             else:
                 bisect.insort(pend, (t, rx))
-            lim = self._newest_est - self.core._horizon
+            lim = self._newest_est - self._eng.horizon_ns
             if pend[0][0] < lim:
                 k = bisect.bisect_left(pend, (lim,))
                 self.unmatched += k
@@ -156,8 +167,8 @@ class PositionWiring:
 
     def _settle(self, t: int, rx: int) -> None:
         ser = self._series
-        v, _off = self._at(ser, t, self.core._tol, self._span)
-        if any(v is x for x in self._no):
+        v, _off = value_at(ser, t, self._eng.tol_ns, self._span)
+        if v is WAIT or v is AFTER or v is NONE:
             self.unmatched += 1
             return
         ts = ser.t
@@ -190,7 +201,7 @@ class PositionWiring:
         keep = (self._newest_est if self._newest_est is not None else ts[-1]) - _RETAIN
         if self._pend:
             keep = min(keep, self._pend[0][0])
-        keep -= self._span + self.core._tol
+        keep -= self._span + self._eng.tol_ns
         if ts[32] < keep:
             k = min(bisect.bisect_left(ts, keep), len(ts) - 1)
             for s in ts[:k]:
@@ -207,9 +218,11 @@ class PositionWiring:
         self._newest_est = None
 
     def uninstall(self) -> None:
-        """Give the core its slip emitter back."""
-        if self._inner is not None:
-            self.core._out_slip = self._inner
+        """Detach from the core: its slip emitter unwrapped, no clock-jump listener."""
+        if self._wrapped:
+            self._core.outputs.unwrap("slip", self._wrap_slip)
+            self._wrapped = False
+        self._core.remove_jump_listener(self._jumped)
 
     # ------------------------------------------------------------------ diagnostics
     def statuses(self) -> List[Status]:

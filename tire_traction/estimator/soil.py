@@ -3,18 +3,19 @@
 
 :class:`SoilWiring` is what :class:`~tire_traction.estimator.core.EstimatorCore` keeps when
 ``identify.enabled`` or ``advice.enabled`` is true; with both false the core has none and its
-per-message path is the one it always was (nothing here is called).  It hooks into the core
-by *instance attributes* that shadow the core's own, so it is installed and removed without
-a test in the core's hot path:
+per-message path is the one it always was (nothing here is called).  It attaches through the
+extension points the core declares, and uses nothing of the core but its public API:
 
-* identification: ``core._dispatch`` -- every sample the core accepts (held samples of a
-  clock jump included) goes into the identifier's arrival buffer by three bound
-  ``array.append`` calls (a fourth pair for the torque), and the buffer is handed to the
-  segmenter every ``PROCESS_PERIOD_S`` of **stamp** time;
-* ``identify.apply``: ``core._emit_slip`` (``core._emit_tractor`` in tractor mode) picks the
-  prediction model by the output's stamp;
-* advice: ``core._out_slip`` / ``core._out_mnt`` (the slip and measured-force emitters) count
-  the valid slips and the measured forces per ``advice.period_s`` of stamp time.
+* identification: a *sample tap* (``EstimatorCore.add_sample_tap``) -- every sample the
+  core accepts (held samples of a clock jump included) goes into the identifier's arrival
+  buffer by three bound ``array.append`` calls (a fourth pair for the torque), and the
+  buffer is handed to the segmenter every ``PROCESS_PERIOD_S`` of **stamp** time;
+* ``identify.apply``: the *prediction selector* (``EstimatorCore.set_prediction_selector``)
+  picks the prediction function by the output's stamp (the wheel model's, or the tractor's
+  in tractor mode: the core's mode decides which, ``EstimatorCore.build_prediction``);
+* advice: *emitter wrappers* of the slip and measured-force outputs
+  (``EstimatorCore.outputs``) count the valid slips and the measured forces per
+  ``advice.period_s`` of stamp time.
 
 Every output this adds is a function of the stamped inputs only, not of how the topics
 interleave or of the caller's clock, so the live node and ``tire-traction estimate`` agree:
@@ -37,15 +38,16 @@ without a message, the identifier's ``idle_flush_s``), and at the end of a run
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from ..analysis.advice import Advice, SlipAdvisor, optimal_slip
-from ..analysis.identification import OnlineIdentifier, fit_kind, joint_state_fields
+from ..analysis.identification import OnlineIdentifier, joint_state_fields
 from ..analysis.segmentation import SegmentationConfig
-from ..config import (AdviceSettings, IdentifySettings, build_model, build_tractor,
-                      validate)
+from ..config import AdviceSettings, IdentifySettings
 from ..errors import ModelError, ParameterError, TireTractionError
+from ..signals.vocabulary import Sample, Signal
 from .outputs import LEVEL_STALE, LEVEL_WARN, Status
 
 __all__ = ["SoilWiring", "build_identifier", "PROCESS_PERIOD_S", "RELEASE_MARGIN_S"]
@@ -60,20 +62,7 @@ RELEASE_MARGIN_S = 1.0
 IDLE_FLUSH_S = 25.0
 _FUTURE_NS = 1_000_000_000        # as the core: a stamp this far past its receipt is a glitch
 _INF = 1 << 62
-
-
-def _radius(core) -> float:
-    """The rolling radius of the slip the segmenter computes (the rear's in tractor mode)."""
-    return float(core._r_rear if core.tractor_mode else core.settings.rolling_radius_m)
-
-
-def _predictor(core, params):
-    """What the identifier fits: the tractor's drawbar pull in tractor mode, else None (its
-    own one-wheel SoilPredictor)."""
-    if not core.tractor_mode:
-        return None
-    from ..analysis.calibration import TractorPredictor
-    return TractorPredictor(params, core.vehicle_params, fit_kind(params))
+_WHEEL, _TORQUE = Signal.WHEEL, Signal.TORQUE
 
 
 def build_identifier(core, settings: IdentifySettings, params=None) -> OnlineIdentifier:
@@ -81,8 +70,11 @@ def build_identifier(core, settings: IdentifySettings, params=None) -> OnlineIde
     CalibrationError / ParameterError / ModelError (the core's propose() calls it to
     validate a change before it is applied)."""
     p = dict(core.model_params if params is None else params)
-    seg = SegmentationConfig(rolling_radius_m=_radius(core))
-    return OnlineIdentifier(p, settings, segmentation=seg, predictor=_predictor(core, p))
+    # the segmenter's slip: the rolling radius of the published slip (the rear's, tractor);
+    # what it fits: the mode's (the tractor's drawbar pull), else its one-wheel default
+    seg = SegmentationConfig(rolling_radius_m=core.slip_radius_m)
+    return OnlineIdentifier(p, settings, segmentation=seg,
+                            predictor=core.identification_predictor(p))
 
 
 class SoilWiring:
@@ -120,26 +112,22 @@ class SoilWiring:
         self._poll_count = -1
         self._poll_at = None
         self._idle_done = False
-        self._installed: Dict[str, Any] = {}
+        self._tapped = False                  # the sample tap attached
+        self._selecting = False               # the prediction selector attached
+        self._wrappers: Tuple = ()            # the emitter wrappers attached: (key, fn)
         self._cfg_ctx = None
+        self._applied_settings = (None, None)
+        core.add_jump_listener(self.clock_jump)
         self.configure(ident, advice)
 
     # ------------------------------------------------------------------ configuration
-    @property
-    def tractor(self) -> bool:
-        return bool(self.core.tractor_mode)
-
     def _configured_predict(self):
-        c = self.core
-        if self.tractor:
-            return c.tractor.evaluate_one if c.tractor is not None else None
-        return c.model.predict_one if c.model is not None else None
+        return self.core.configured_prediction()
 
     def _configured_context(self):
         """(optimum, model, words) of the configured parameters: the tractor's TE curve in
         tractor mode, else the wheel model's (solved once per model)."""
-        c = self.core
-        m = c.tractor if self.tractor else c.model
+        m = self.core.prediction_model
         if m is None:
             return None
         cached = self._cfg_ctx
@@ -148,17 +136,17 @@ class SoilWiring:
         return cached
 
     def _radius(self) -> float:
-        return _radius(self.core)
+        return self.core.slip_radius_m
 
     def _predictor(self, params):
-        return _predictor(self.core, params)
+        return self.core.identification_predictor(params)
 
     def build_identifier(self, settings: IdentifySettings) -> OnlineIdentifier:
         return build_identifier(self.core, settings)
 
     def configure(self, ident: IdentifySettings, advice: AdviceSettings) -> None:
         """(Re)apply the settings: build / drop the identifier, install / remove the hooks."""
-        old_i, old_a = getattr(self, "_applied_settings", (None, None))
+        old_i, old_a = self._applied_settings
         self.ident_settings, self.advice_settings = ident, advice
         c = self.core
         have_model = c.model is not None
@@ -227,10 +215,7 @@ class SoilWiring:
     def _build_predict(self, params):
         """The prediction function for ``params``: built as the core builds its model for a
         parameter change (so 'applied' predicts exactly as configuring those values would)."""
-        p = validate(params)
-        if self.tractor:
-            return build_tractor(p, self.core.vehicle_params).evaluate_one
-        return build_model(p).predict_one
+        return self.core.build_prediction(params)
 
     def _reset_effect(self) -> None:
         """No switch pending: what the current estimate gives applies to every stamp."""
@@ -243,13 +228,8 @@ class SoilWiring:
         self._set_predict(predict)
 
     def _set_predict(self, predict) -> None:
-        c = self.core
-        if predict is None:
-            return
-        if self.tractor:
-            c._tpredict = predict
-        else:
-            c._predict = predict
+        if predict is not None:
+            self.core.set_prediction(predict)
 
     def model_changed(self, params) -> None:
         """The core applied new model (or vehicle) parameters: a new prior, a new predictor;
@@ -268,98 +248,74 @@ class SoilWiring:
             self.ident.set_segmentation(SegmentationConfig(rolling_radius_m=self._radius()))
             self._release_all()
 
-    # ------------------------------------------------------------------ hooks
+    # ------------------------------------------------------------------ extension points
     def _install(self) -> None:
+        """Attach to / detach from the core's extension points as the settings say."""
         c = self.core
-        cls = type(c)
-        want = {}
-        if self.ident is not None:
-            want["_dispatch"] = self._make_dispatch(cls._dispatch.__get__(c))
-            if self.ident_settings.apply:
-                if self.tractor:
-                    want["_emit_tractor"] = self._make_emit_tractor(
-                        cls._emit_tractor.__get__(c))
-                else:
-                    want["_emit_slip"] = self._make_emit_slip(cls._emit_slip.__get__(c))
+        want_tap = self.ident is not None
+        if want_tap and not self._tapped:
+            self._tap = self._make_tap()
+            c.add_sample_tap(self._tap)
+        elif not want_tap and self._tapped:
+            c.remove_sample_tap(self._tap)
+        self._tapped = want_tap
+        self._selecting = want_tap and self.ident_settings.apply
+        c.set_prediction_selector(self._select if self._selecting else None)
+        for key, w in self._wrappers:         # (re)made: they hold the advice's buckets
+            c.outputs.unwrap(key, w)
+        self._wrappers = ()
         if self._advisor is not None:
-            out_slip = c._emit.get("slip")
-            out_mnt = c._emit.get("measured_net_traction")
-            want["_out_slip"] = self._make_out_slip(out_slip)
-            want["_out_mnt"] = self._make_out_mnt(out_mnt)
-        for name in list(self._installed):
-            if name not in want:
-                self._restore(name)
-        for name, fn in want.items():
-            setattr(c, name, fn)
-            self._installed[name] = True
-
-    def _restore(self, name: str) -> None:
-        c = self.core
-        if name in ("_out_slip", "_out_mnt"):
-            setattr(c, name, c._emit.get("slip" if name == "_out_slip"
-                                         else "measured_net_traction"))
-        else:
-            c.__dict__.pop(name, None)
-        self._installed.pop(name, None)
+            thr = self._advisor.force_threshold_n
+            self._wrappers = (("slip", functools.partial(self._make_out_slip)),
+                              ("measured_net_traction",
+                               functools.partial(self._make_out_mnt, thr=thr)))
+            for key, w in self._wrappers:
+                c.outputs.wrap(key, w)
 
     def uninstall(self) -> None:
-        """Remove every hook; the configured predictions again."""
-        for name in list(self._installed):
-            self._restore(name)
+        """Detach from every extension point; the configured predictions again."""
         self.ident = None
         self._advisor = None
+        self._install()
+        self.core.remove_jump_listener(self.clock_jump)
         p = self._configured_predict()
         self._set_predict(p)
 
-    def _make_dispatch(self, base):
+    def _make_tap(self):
+        """The sample tap: each accepted sample into the identifier's arrival buffer (the
+        segmenter's signal codes are the core's, :class:`Signal`)."""
         a_s, a_t, a_v = self.ident.appenders()
         nxt = self._nxt
         due = self._due
         nan = math.nan
 
-        def dispatch(sig, t, v, rx):
-            if sig == 2:                     # core _FORCE -> segmenter FORCE
-                a_s(0)
-                a_t(t)
-                a_v(v)
-            elif sig == 1:                   # _GROUND -> GROUND
-                a_s(1)
-                a_t(t)
-                a_v(v)
-            else:                            # _WHEEL (omega, power[, front omega])
+        def tap(sample: Sample) -> None:
+            sig, t, v, rx = sample
+            if sig == _WHEEL:                 # (omega, power[, front omega])
                 om = v[0]
-                a_s(2)
+                a_s(_WHEEL)
                 a_t(t)
                 a_v(om)
                 p = v[1]
                 if p == p:                   # torque = power / omega, as run_online feeds it
-                    a_s(3)
+                    a_s(_TORQUE)
                     a_t(t)
                     a_v(p / om if om else nan)
+            else:                            # GROUND, FORCE: one value
+                a_s(sig)
+                a_t(t)
+                a_v(v)
             if t >= nxt[0]:
                 due(t, rx)
-            base(sig, t, v, rx)
-        return dispatch
+        return tap
 
-    def _make_emit_slip(self, base):
-        core = self.core
-
-        def emit_slip(t, omega, v, power, rx):
-            sw = self._switch
-            if sw is not None:
-                core._predict = sw[2] if t >= sw[0] else sw[1]
-            base(t, omega, v, power, rx)
-        return emit_slip
-
-    def _make_emit_tractor(self, base):
-        core = self.core
-
-        def emit_tractor(t, rx, s, sf, pull):
-            sw = self._switch
-            if sw is not None:
-                core._tpredict = sw[2] if t >= sw[0] else sw[1]
-            base(t, rx, s, sf, pull)
-        return emit_tractor
+    def _select(self, t: int):
+        """The prediction selector (``identify.apply``): the function of stamp t while a
+        switch is pending, else None (the one in effect stays)."""
+        sw = self._switch
+        if sw is None:
+            return None
+        return sw[2] if t >= sw[0] else sw[1]
 
     def _make_out_slip(self, out):
         P = self._aperiod
@@ -381,10 +337,9 @@ class SoilWiring:
                 out(t, rx, s, vr, v)
         return out_slip
 
-    def _make_out_mnt(self, out):
+    def _make_out_mnt(self, out, thr: float):
         P = self._aperiod
         bk = self._buckets
-        thr = self._advisor.force_threshold_n
 
         def out_mnt(t, rx, f):
             k = t // P
@@ -445,13 +400,12 @@ class SoilWiring:
         if predict is not None and predict != self._predict_now:
             self._switch = (now_q, self._predict_now, predict)
             self._predict_now = predict
-            if not self._installed.get("_emit_slip") and not self._installed.get(
-                    "_emit_tractor"):
+            if not self._selecting:
                 self._set_predict(predict)
         if ctx is not None:
             self._ctx_switch = (now_q, self._ctx_now, ctx)
             self._ctx_now = ctx
-        out = self.core._emit.get("soil_estimate")
+        out = self.core.outputs.get("soil_estimate")
         if out is not None:
             out(now_q, rx, *joint_state_fields(est))
 
@@ -472,7 +426,8 @@ class SoilWiring:
         est = self.ident.estimate
         if not force and est is self.current:
             return
-        stamp = self.core._newest if self.core._newest > -_INF else 0
+        newest = self.core.newest_stamp
+        stamp = 0 if newest is None else newest
         predict, ctx = self._effect(est)
         self._release((max(0, stamp), est, predict, ctx), self._last_rx)
         self._switch = self._ctx_switch = None
@@ -505,7 +460,7 @@ class SoilWiring:
         pass and release what is pending."""
         if rx is not None:
             self._last_rx = rx
-        n = sum(i.count for i in self.core.inputs)
+        n = self.core.received
         if n != self._poll_count or self._poll_at is None or now < self._poll_at:
             self._poll_count, self._poll_at, self._idle_done = n, now, False
             return
@@ -526,11 +481,11 @@ class SoilWiring:
             self._kmax = k_new
         bk = self._buckets
         P = self._aperiod
-        pf = self.core._pend_f
+        wait = self.core.force_wait_stamp
         for k in sorted(bk):
             if k >= self._kmax:
                 break
-            if not final and pf and pf[0][0] < (k + 1) * P:
+            if not final and wait is not None and wait < (k + 1) * P:
                 break                         # a force of period k is still to come
             self._advise(k, bk.pop(k), rx)
 
@@ -552,10 +507,10 @@ class SoilWiring:
         optimum, model, soil = ctx
         adv = self._advisor.fold((k + 1) * P * 1e-9, ns, ss, nf, nw, optimum, model, soil)
         self.last_advice = adv
-        self._last_advice_clock = self.core._clock()
+        self._last_advice_clock = self.core.clock()
         self.advices += 1
         x, y, z = adv.vector
-        out = self.core._emit.get("optimal_slip")
+        out = self.core.outputs.get("optimal_slip")
         if out is not None and x == x:
             out(tmax, rx, x, y, z)
 
@@ -579,7 +534,8 @@ class SoilWiring:
                 out.append(Status("soil identification", level, msg, vals))
         if self.advice_settings.enabled:
             adv = self.last_advice
-            stale = max(3.0 * self.advice_settings.period_s, self.core._stale_s)
+            stale = max(3.0 * self.advice_settings.period_s,
+                        self.core.settings.stale_timeout_s)
             if self._advisor is None:
                 out.append(Status("slip advice", LEVEL_WARN, "not running: no model", []))
             elif adv is None:

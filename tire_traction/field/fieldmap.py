@@ -314,7 +314,7 @@ def build_field_map(bags: Sequence, params: Mapping[str, Any], cell_m: float = 2
     per_bag = []
     for b in bags:
         col = collect_bag(b, params, namespace=namespace, progress=progress)
-        pw = col.core._position
+        pw = col.core.positioning
         if not col.position:
             why = (f"{pw.no_fix} of its {pw.received} fixes have status < 0 (no fix)"
                    if pw is not None and pw.received else "no estimate was paired with a fix")

@@ -12,6 +12,7 @@ from .types import (DIAGNOSTIC_ARRAY, GROUND_SPEED_TYPES, JOINT_STATE, NAV_SAT_F
                     POSITION_TYPES, SIGNAL_TYPES, SIGNALS, TWIST_STAMPED,
                     TWIST_WITH_COVARIANCE_STAMPED, VECTOR3_STAMPED, WRENCH_STAMPED,
                     normalize_type, type_matches)
+from .vocabulary import Sample, Signal
 
 __all__ = ["SignalError", "stamped_packer", "AGREEMENT", "ScalarDecoder", "WheelDecoder",
            "WheelGroups", "WheelReading", "library_decoder", "make_decoder", "Fix",
@@ -19,4 +20,4 @@ __all__ = ["SignalError", "stamped_packer", "AGREEMENT", "ScalarDecoder", "Wheel
            "TWIST_WITH_COVARIANCE_STAMPED",
            "DIAGNOSTIC_ARRAY", "JOINT_STATE", "ODOMETRY", "SIGNAL_TYPES", "SIGNALS",
            "TWIST_STAMPED", "VECTOR3_STAMPED", "WRENCH_STAMPED", "normalize_type",
-           "type_matches"]
+           "type_matches", "Signal", "Sample"]
