@@ -242,9 +242,9 @@ REPLACEMENTS_ALLOWED = {
     # (module, attribute): rclpy's Subscription.callback is the data attribute rclpy calls;
     # the node's start-up queue (docs/node.md "Start-up") sets it once it is ready
     ('tire_traction.estimator.node', 'callback'),
-    # the node's argv parser: ArgumentParser.error replaced by a one-line refusal; the session
-    # helper (issue 22) moves argv handling to main (cli.common has the subclass way)
-    ('tire_traction.estimator.node', 'error'),
+    # the node's argv parser: ArgumentParser.error replaced by a one-line refusal (session,
+    # issue 22; cli.common's subclass is the way without replacing)
+    ('tire_traction.estimator.main', 'error'),
 }
 
 

@@ -76,8 +76,7 @@ def test_front_slip_from_lead_by_hand():
 
 def test_the_lead_rule_is_written_once():
     """The model, the estimator core (its tractor mode) and the synthetic MFWD runs call
-    front_slip_from_lead;
-    none writes the formula itself."""
+    front_slip_from_lead; none writes the formula itself."""
     formula = re.compile(r'1(\.0)? - \(1(\.0)? - \w+\) / ')
     for rel in ('model/vehicle.py', 'estimator/tractor.py', 'synth/mfwd.py'):
         text = (PKG / rel).read_text()
