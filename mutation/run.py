@@ -38,7 +38,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-MODULES = ('slip', 'metrics', 'segmentation', 'core', 'reader', 'player',
+MODULES = ('slip', 'metrics', 'segmentation', 'core', 'core_wheel', 'core_modes', 'reader',
+           'player',
            'vehicle', 'vehicle_params', 'identification', 'advice', 'soil', 'writer',
            'cdr', 'decode', 'types')
 
