@@ -126,3 +126,52 @@ def test_node_and_estimate_agree_on_a_params_file(ros_env, tmp_path, capfd, bag,
     src = where_set(refused, argv)          # what the node's refusal line says it came from
     if src.startswith('params file'):
         assert src in line, (case, line, src)
+
+
+def test_every_declared_parameter_carries_its_spec(ros_env, tmp_path):
+    """The node declares every spec'd parameter (but rclpy's own) with the descriptor its
+    spec gives: the ROS type, read-only exactly when not live, the ROS range = the spec's
+    bounds, the allowed text = the spec's range text, the unit in the description; unset
+    ones are declared not set, and a live change of a read-only one is refused."""
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.parameter import Parameter
+
+    from tire_traction.config import ALL_PARAMETERS
+    types = {'double': ParameterType.PARAMETER_DOUBLE,
+             'integer': ParameterType.PARAMETER_INTEGER, 'bool': ParameterType.PARAMETER_BOOL,
+             'string': ParameterType.PARAMETER_STRING,
+             'string_array': ParameterType.PARAMETER_STRING_ARRAY}
+    ctx = Context()
+    rclpy.init(context=ctx, args=['estimator', '--ros-args', '-p', 'log_enabled:=false'])
+    try:
+        node = TractionEstimator(context=ctx, start_parameter_services=False)
+        checked = 0
+        for name, s in ALL_PARAMETERS.items():
+            if s.group == 'ros':
+                continue
+            d = node.describe_parameter(name)
+            assert d.type == types[s.type] and d.read_only == (not s.live), name
+            assert d.description.startswith(s.description), name
+            if s.unit and s.unit != '-':
+                assert d.description.endswith(f'[{s.unit}]'), name
+            if s.type == 'double':
+                r = d.floating_point_range[0]
+                assert (r.from_value, r.to_value) == (s.min_value, s.max_value), name
+            elif s.type == 'integer' and s.bounded:
+                r = d.integer_range[0]
+                assert (r.from_value, r.to_value) == (s.min_value, s.max_value), name
+            if s.choices or s.bounded:
+                assert s.range_text() in d.additional_constraints, name
+            if s.default is None:
+                with pytest.raises(ParameterUninitializedException):
+                    node.get_parameter(name)
+            elif name != 'log_enabled':                 # given on the command line
+                assert node.get_parameter(name).value == s.default_value(), name
+            checked += 1
+        assert checked == len(ALL_PARAMETERS) - 2
+        ro = next(n for n, s in ALL_PARAMETERS.items() if s.group == 'node' and not s.live)
+        assert not node.set_parameters([Parameter(ro, value='x')])[0].successful
+        node.destroy_node()
+    finally:
+        ctx.try_shutdown()
