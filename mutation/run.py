@@ -41,7 +41,7 @@ REPO = HERE.parent
 MODULES = ('slip', 'metrics', 'segmentation', 'core', 'core_wheel', 'core_modes', 'reader',
            'player',
            'vehicle', 'vehicle_params', 'identification', 'advice', 'soil', 'writer',
-           'cdr', 'decode', 'types')
+           'cdr', 'decode', 'types', 'spec')
 
 # The operators used: arithmetic among + - * / (and & | on numpy masks), comparisons to
 # their boundary (< <=, > >=) and to their negation, deleting a unary - / not / ~, adding a

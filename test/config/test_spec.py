@@ -116,6 +116,12 @@ def test_live_node_parameters_are_the_specs_live_ones():
                                          'interpolation_span_s'}
     from tire_traction.estimator.core import LIVE_NODE_PARAMETERS as core_live
     assert core_live is LIVE_NODE_PARAMETERS
+    assert NODE_PARAMETERS['qos_depth'].read_only is True
+    assert NODE_PARAMETERS['rolling_radius_m'].read_only is False
+    assert [s.py_type for s in (NODE_PARAMETERS['qos_depth'], NODE_PARAMETERS['frame_id'],
+                                NODE_PARAMETERS['log_enabled'], PARAMETERS['soil.k'],
+                                IDENTIFY_PARAMETERS['identify.parameters'])] == \
+        [int, str, bool, float, tuple]
 
 
 def test_config_has_one_spec_class():

@@ -87,10 +87,6 @@ class ParamSpec(NamedTuple):
         """:func:`range_text` of this parameter."""
         return range_text(self, unit)
 
-    def check(self, value, *, strict: bool = False):
-        """:func:`check_value` of this parameter."""
-        return check_value(self, value, strict=strict)
-
     def default_value(self):
         """The default as a fresh value (a list for a string array, as ROS holds it)."""
         return list(self.default) if self.type == "string_array" and self.default is not None \
