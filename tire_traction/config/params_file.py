@@ -20,13 +20,13 @@ from ..errors import ParameterError
 from .identify import IDENTIFY_PARAMETERS
 from .node import NODE_NAME, NODE_PARAMETERS, ROS_PARAMETERS
 from .parameters import PARAMETERS, unknown_message
-from .params_yaml import (check_names_once, key_lines, node_sections, read_params_yaml,
+from .params_yaml import (check_names_once, key_lines, parameter_line, read_params_yaml,
                           require_node_section)
 from .vehicle import VEHICLE_PARAMETERS
 
 __all__ = ["flatten", "load_params_file", "model_parameters_from_file", "read_params_yaml",
            "ROS_STANDARD_PARAMETERS", "vehicle_parameters_from_file", "NODE_FILE_NAMES",
-           "identify_parameters_from_file", "node_parameters_from_file", "parameter_line"]
+           "identify_parameters_from_file", "node_parameters_from_file"]
 
 #: parameters every rclpy node has (accepted in a node params file)
 ROS_STANDARD_PARAMETERS = tuple(ROS_PARAMETERS)
@@ -104,23 +104,9 @@ def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
     try:
         return validate_parameters(found)
     except ParameterError as exc:
-        line = parameter_line(path, exc.name) if exc.name else None
+        line = parameter_line(path, exc.name, f"/{NODE_NAME}") if exc.name else None
         where = f" (params file {path} line {line})" if line is not None else ""
         raise ParameterError(f"{exc}{where}", exc.name) from None
-
-
-def parameter_line(path: str | Path, name: str, node_name: str = NODE_NAME):
-    """The line of parameter ``name`` in params file ``path`` (its last setting in a section
-    that applies to node ``/node_name``), or None."""
-    data, doc = read_params_yaml(path)
-    lines = key_lines(doc)
-    found = None
-    for section in node_sections(data, f"/{node_name}"):
-        line = (lines.get((section, "ros__parameters", *name.split(".")))
-                or lines.get((section, "ros__parameters", name)))
-        if line is not None:
-            found = line
-    return found
 
 
 def model_parameters_from_file(path: str | Path) -> dict[str, Any]:

@@ -15,7 +15,7 @@ from typing import Any, Iterable, List, Mapping
 from ..errors import ParameterError
 
 __all__ = ["read_params_yaml", "key_lines", "section_matches", "node_sections",
-           "require_node_section", "check_names_once"]
+           "require_node_section", "check_names_once", "parameter_line"]
 
 
 #: plain scalars that are numbers as rcl's params parser reads them (strtol / strtod): an
@@ -170,3 +170,22 @@ def check_names_once(path, section, params: Mapping[str, Any], lines) -> None:
                                      f"given twice (also on line {seen[name]})", name)
             seen[name] = line
     walk(params, "", ())
+
+
+def parameter_line(path: str | Path, name: str, fqn: str):
+    """The line of parameter ``name`` (dotted or nested) in params file ``path`` where it
+    applies to node ``fqn`` (``/ns/name``): its last setting in the sections that apply, as
+    rcl takes them (:func:`node_sections`); None when it is not set there or the file cannot
+    be read."""
+    try:
+        data, doc = read_params_yaml(path)
+    except ParameterError:
+        return None
+    lines = key_lines(doc)
+    found = None
+    for section in node_sections(data, fqn):
+        line = (lines.get((section, "ros__parameters", *name.split(".")))
+                or lines.get((section, "ros__parameters", name)))
+        if line is not None:
+            found = line
+    return found

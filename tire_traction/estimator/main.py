@@ -224,23 +224,15 @@ def params_files_check(argv: List[str]) -> None:
 def where_set(name: str, argv: List[str]) -> str:
     """Where the value of parameter ``name`` came from: ``-p name:=...`` or ``params file F
     line N`` (the last of them in ``argv``, as rcl applies them), or ''."""
-    from ..config.params_yaml import key_lines, node_sections, read_params_yaml
-    from ..errors import ParameterError
+    from ..config.params_yaml import parameter_line
     fqn, source = node_fqn(argv), ''
     for flag, value in _ros_args(argv):
         if flag in ('-p', '--param') and value.split(':=', 1)[0] == name:
             source = f'-p {value}'
         elif flag == '--params-file':
-            try:
-                data, doc = read_params_yaml(value)
-            except ParameterError:
-                continue
-            lines = key_lines(doc)
-            for section in node_sections(data, fqn):
-                line = (lines.get((section, 'ros__parameters', *name.split('.')))
-                        or lines.get((section, 'ros__parameters', name)))
-                if line is not None:
-                    source = f'params file {value} line {line}'
+            line = parameter_line(value, name, fqn)
+            if line is not None:
+                source = f'params file {value} line {line}'
     return source
 
 
