@@ -102,3 +102,44 @@ def test_a_predictor_refusing_the_slope_probes_gives_the_fit_without_slip_errors
     assert with_errors.determined and plain.determined
     for name, v in plain.values().items():
         assert with_errors.values()[name] == pytest.approx(v, rel=1e-6), name
+
+
+def test_when_minpack_reports_a_failure_the_trf_fit_finds_the_same_optimum(monkeypatch):
+    """MINPACK's Levenberg-Marquardt reporting a failure (ier 5: too many evaluations,
+    simulated) hands the fit to calibrate's trust-region fit, whose result is the weighted
+    least-squares optimum: the one scipy's least_squares finds on the residuals written out
+    here, (F(theta, s_i) - F_i) / SE_i (slip_errors off, no shrinkage), within the bounds."""
+    from scipy import optimize
+
+    from tire_traction.analysis import identification
+    from tire_traction.analysis.calibration import parameter_bounds
+    slips = np.array([0.05, 0.1, 0.15, 0.2, 0.3])
+    truth = validate({**defaults(), 'soil.cohesion_kpa': 20.0, 'soil.shear_modulus_m': 0.04})
+    m = build_model(truth)
+    force = np.array([m.predict_one(s)[0] for s in slips]) + np.array([40, -30, 20, -10, 30.])
+    se = np.array([80.0, 60.0, 90.0, 70.0, 100.0])
+    settings = {'identify.slip_errors': False, 'identify.se_shrinkage': 0.0}
+    names = ('soil.cohesion_kpa', 'soil.shear_modulus_m')
+
+    def residuals(theta):
+        p = validate({**defaults(), **dict(zip(names, theta))})
+        model = build_model(p)
+        return (np.array([model.predict_one(s)[0] for s in slips]) - force) / se
+    lo, hi = zip(*(parameter_bounds(n) for n in names))
+    want = optimize.least_squares(residuals, [25.0, 0.05], bounds=(lo, hi), x_scale=[25, 0.05],
+                                  xtol=1e-12, ftol=1e-12, gtol=1e-12).x
+    calls = []
+
+    def failing(fun, x0, **kw):
+        calls.append(1)
+        return x0, None, {}, 'simulated: maxfev reached', 5
+    monkeypatch.setattr(identification.optimize, 'leastsq', failing)
+    est = OnlineIdentifier(defaults(), settings).fit_points(slips, force, se)
+    assert calls and est.determined
+    got = est.values()
+    for n, w in zip(names, want):
+        assert got[n] == pytest.approx(w, rel=1e-4), n
+    monkeypatch.undo()
+    lm = OnlineIdentifier(defaults(), settings).fit_points(slips, force, se).values()
+    for n, w in zip(names, want):                        # MINPACK itself: the same optimum
+        assert lm[n] == pytest.approx(w, rel=1e-4), n
