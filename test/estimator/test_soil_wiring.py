@@ -34,10 +34,10 @@ def release_stamp(end_ns):
     return -(-(end_ns + 13 * S) // (10 * S)) * (10 * S)
 
 
-def synthetic(passes, turn_s=4.0):
+def synthetic(passes, turn_s=4.0, force_noise=50.0):
     """(kind, CDR, stamp) of a run_arrays run, in stamp order (wheel 50 Hz, ground 20 Hz,
     force 100 Hz)."""
-    a = run_arrays(passes, turn_s=turn_s, rates=(100, 50, 20), seed=3)
+    a = run_arrays(passes, turn_s=turn_s, rates=(100, 50, 20), seed=3, force_noise=force_noise)
     out = [('w', cdr.joint_state(int(t) + T0, float(w)), int(t) + T0)
            for t, w in zip(a['wheel_t'], a['wheel_rad_s'])]
     out += [('g', cdr.twist(int(t) + T0, float(v)), int(t) + T0)
@@ -177,3 +177,18 @@ def test_an_undetermined_estimate_advises_with_the_configured_soil(three):
     st = run.status('slip advice')
     assert st.message.startswith('slip ') and 'with the configured soil values' in st.message
     assert 'on this soil' not in st.message
+
+
+def test_without_identification_the_advice_counts_500_n_as_working():
+    """advice on, identify off: the working share counts the measured forces at or above
+    500 N (the segmenter's default force_threshold_n, docs/identification.md), so a draft
+    of exactly 500 N is working."""
+    msgs, _ = synthetic([(20.0, 500.0, 0.10, 1.5)], turn_s=3.0, force_noise=0.0)
+    cut = next(i for i, m in enumerate(msgs) if m[2] >= T0 + 25 * S)
+    run = Run(**{'advice.enabled': True}).feed(msgs[:cut])
+    assert run.core.soil.ident is None
+    during = [f for t, _, f in run.out['measured_net_traction'] if T0 + 11 * S < t < T0 + 25 * S]
+    assert during and set(during) == {500.0}
+    st = run.status('slip advice')
+    assert st.message.startswith('slip '), st.message
+    assert _values(st)['state'] != 'not working'
