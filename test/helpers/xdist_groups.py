@@ -45,10 +45,16 @@ LONG_FIRST = (
     'test/estimator/test_identify_core.py',
     'test/estimator/test_stopping.py::test_stop_at_random_moments',
     'test/synth/test_plowing.py::test_rerun_gives_same_messages',
+    'test/synth/test_field.py::test_rerun_gives_the_committed_messages',
+    'test/synth/test_mfwd.py::test_rerun_gives_the_committed_messages',
+    'test/estimator/test_log_replay.py',
+    'test/bagio/test_reader.py::test_streaming_memory_is_flat',
+    'test/bagio/test_reader.py::test_log_time_merge_keeps_memory_flat',
     'test/analysis/test_identification.py',
     'test/field/test_map.py',
     'test/cli/test_replay.py',
     'test/model/test_baselines.py',
+    'test/test_docs.py',
 )
 
 
