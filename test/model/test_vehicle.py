@@ -115,6 +115,25 @@ def test_d497_mfwd_brixius_with_lead_by_hand(s, lead):
     assert st.iterations <= 8
 
 
+@pytest.mark.parametrize('s,lead', [(0.1, 0.02), (0.22, 0.0)])
+def test_mfwd_axle_states_are_wheel_totals_by_hand(s, lead):
+    """solve()'s axle states are axle totals (wheels x per wheel) of the hand Brixius
+    forces at the solved axle loads: gross traction, motion resistance, their difference the
+    axle's net traction; the two nets add up to the pull."""
+    p, v = params(**{'axle.front.driven': True, 'vehicle.front_lead': lead})
+    st = build_tractor(p, v, 'brixius').solve(s, exact=True)
+    P, _, sf, wf, wr = hand_mfwd(s, lead)
+    for ax, t, w, slip in ((st.front, FRONT, wf, sf), (st.rear, REAR, wr, s)):
+        assert ax.driven and ax.wheels == 2 and ax.slip == pytest.approx(slip, abs=1e-15)
+        assert ax.load == pytest.approx(w, abs=1e-6)
+        assert ax.wheel_load == pytest.approx(w / 2, abs=1e-6)
+        assert ax.gross_traction == pytest.approx(2 * gt(t, w / 2, slip), abs=1e-6)
+        assert ax.motion_resistance == pytest.approx(2 * mr(t, w / 2, slip), abs=1e-6)
+        assert ax.net_traction == pytest.approx(ax.gross_traction - ax.motion_resistance,
+                                                abs=1e-9)
+    assert st.front.net_traction + st.rear.net_traction == pytest.approx(P, abs=1e-6)
+
+
 def test_d497_weight_transfer_from_a_measured_pull():
     """Given the measured pull, the axle loads are static +- P h / L (no iteration) and the
     predicted pull is the hand sum at those loads."""
@@ -513,9 +532,12 @@ def test_load_table_lazy_builds_only_what_it_uses_and_agrees():
     eager = LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=11)
     lazy = LoadTable(m, 0.5 * ws, 1.5 * ws, nodes=11, lazy=True)
     assert sum(x is not None for x in lazy._models) == 1         # the static node only
+    # below the table first (its lowest node not built yet: built for it), then inside
+    assert lazy.forces(0.2, 0.3 * ws) == eager.forces(0.2, 0.3 * ws)
+    assert lazy.forces(0.2, 0.3 * ws)[2] is True
     for w in (0.62 * ws, 1.31 * ws, 2.0 * ws):
         assert lazy.forces(0.2, w) == eager.forces(0.2, w)
-    assert 1 < sum(x is not None for x in lazy._models) <= 6
+    assert 1 < sum(x is not None for x in lazy._models) <= 7
     assert [x.si.load for x in lazy.models] == [x.si.load for x in eager.models]
 
 
@@ -535,6 +557,8 @@ def test_load_table_one_node_and_a_table_reaching_no_load():
     with pytest.raises(ModelError, match='wheel load') as e:
         LoadTable(m, -0.5 * ws, ws, nodes=9)
     assert e.value.name == 'vehicle.hitch_height_m'
+    # the lowest node, ws - 8 steps of 1.5 ws / 8: -0.5 ws
+    assert f'reaches a wheel load {-0.5 * ws:g} N <= 0' in str(e.value)
 
 
 def test_tractor_tables_cover_the_pull_range_and_flag_beyond():
