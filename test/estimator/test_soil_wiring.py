@@ -186,7 +186,7 @@ def test_without_identification_the_advice_counts_500_n_as_working():
     msgs, _ = synthetic([(20.0, 500.0, 0.10, 1.5)], turn_s=3.0, force_noise=0.0)
     cut = next(i for i, m in enumerate(msgs) if m[2] >= T0 + 25 * S)
     run = Run(**{'advice.enabled': True}).feed(msgs[:cut])
-    assert run.core.soil.ident is None
+    assert 'soil identification' not in {st.name for st in run.core.statuses(CLOCK)}
     during = [f for t, _, f in run.out['measured_net_traction'] if T0 + 11 * S < t < T0 + 25 * S]
     assert during and set(during) == {500.0}
     st = run.status('slip advice')
