@@ -121,3 +121,16 @@ def test_coreutils_timeout_stops_a_sleeping_player(ros, tmp_path):
     assert dt < 10 + STOP_WITHIN_S, dt
     assert 'stopped by SIGTERM' in out, out
     assert len(got) <= 1                 # the second message is due in ~300 years
+
+
+def test_play_imports_no_scipy_before_it_can_take_a_signal():
+    """``tire-traction play`` is what systemd, ``timeout`` and launch stop: until its SIGTERM
+    handler is installed the default action kills it (exit 143, the temporary state left).
+    Importing scipy.stats (the Pw95CI's Student t, ~1 s of import on this machine) through
+    cli.common -> analysis.metrics delayed that by ~2 s under load; the t is imported where
+    a confidence interval is computed.  The player's module imports no scipy."""
+    code = ('import sys, tire_traction.cli.play, tire_traction.cli.common; '
+            'print(sorted(m for m in sys.modules if m == "scipy" or m.startswith("scipy.")))')
+    out = subprocess.run([sys.executable, '-c', code], env=_env(), capture_output=True,
+                         text=True, timeout=120, check=True).stdout
+    assert out.strip() == '[]', out

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
 
 __all__ = [
     'r2', 'pw95ci', 'mad', 'rmsd', 'msad', 'rmssd', 'ci95_halfwidth',
@@ -50,6 +49,7 @@ def ci95_halfwidth(se, n):
     n = np.asarray(n, dtype=float)
     if np.any(n < 2):
         raise ValueError('n_i must be at least 2 for a confidence interval')
+    from scipy import stats     # lazy: ~1 s of import, only where a CI is computed (CLI start-up)
     return stats.t.ppf(0.975, n - 1.0) * se
 
 
