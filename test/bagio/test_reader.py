@@ -611,3 +611,102 @@ def test_unchunked_messages_out_of_order_are_read_in_file_order_and_said(tmp_pat
         assert [t for t, _, _ in got] == [m.log_time_ns for m in run.messages]
         assert not b.truncated
         assert any('out of log-time order: read in file order' in w for w in b.warnings)
+
+
+# ----------------------------------------------------------------------------- issue 23
+# message_lists (what estimate / map read): the same messages as messages(), in the same
+# order, with the same bookkeeping, on every kind of bag above.
+def _state(bag):
+    return (bag.messages_read, bag.bytes_read, bag.truncated, list(bag.warnings),
+            bag.compression)
+
+
+def _both(path, topics=None):
+    """(messages(), its reader state) and (message_lists() flattened, its state), each on
+    a freshly opened reader."""
+    with R.open_bag(path) as bag:
+        a = [(m.topic, m.log_time_ns, m.data) for m in bag.messages(topics)]
+        sa = _state(bag)
+    with R.open_bag(path) as bag:
+        lists = list(bag.message_lists(topics))
+        b = [x for tops, times, datas in lists for x in zip(tops, times, datas)]
+        sb = _state(bag)
+    return a, sa, b, sb, lists
+
+
+def _damaged(run, p):
+    f = V.write_mcap(run, p.with_suffix('.mcap'), chunk_size=16384)
+    from mcap.reader import make_reader
+    with open(f, 'rb') as fh:
+        ci = make_reader(fh).get_summary().chunk_indexes
+    data = bytearray(f.read_bytes())
+    mid = ci[len(ci) // 2].chunk_start_offset + ci[len(ci) // 2].chunk_length // 2
+    data[mid:mid + 64] = bytes(64)
+    f.write_bytes(bytes(data))
+    return f
+
+
+def _cut(run, p):
+    f = V.write_mcap(run, p.with_suffix('.mcap'), chunk_size=16384, summary=False)
+    f.write_bytes(f.read_bytes()[:int(f.stat().st_size * 0.7)])
+    return f
+
+
+LIST_CASES = dict(ORDER_CASES, **{
+    'mcap small chunks (in time order)': V.mcap_dir(chunk_size=8192),
+    'mcap lz4, no summary': lambda run, p: V.write_mcap(run, p.with_suffix('.mcap'),
+                                                         compression='lz4', summary=False),
+    'unchunked': lambda run, p: V.write_mcap(run, p.with_suffix('.mcap'), chunking=False),
+    'damaged chunk': _damaged,
+    'cut, no summary': _cut,
+    'message-compressed mcap': V.message_compressed('mcap'),
+    'rosbags mcap': V.write_rosbags,
+})
+
+
+@pytest.mark.parametrize('case', list(LIST_CASES))
+def test_message_lists_are_the_messages_in_their_order(tmp_path, case):
+    run = _run(30.0)
+    if 'jittered' in case:
+        run = V.jittered(run)
+    path = LIST_CASES[case](run, tmp_path / 'b')
+    for topics in (None, ['/drawbar_force', '/wheel_speed']):
+        a, sa, b, sb, lists = _both(path, topics)
+        assert b == a and sb == sa
+        assert len(a) > 1000 and all(len(t) == len(lt) == len(d) > 0 for t, lt, d in lists)
+
+
+def test_message_lists_read_chunk_by_chunk_where_chunks_follow_in_time(tmp_path):
+    """Small chunks in time order: one list per chunk (the straight read), the counts the
+    metadata says."""
+    run = _run(30.0)
+    path = V.mcap_dir(chunk_size=8192)(run, tmp_path / 'b')
+    from mcap.reader import make_reader
+    f = next(path.glob('*.mcap'))
+    with open(f, 'rb') as fh:
+        ci = make_reader(fh).get_summary().chunk_indexes
+    a, _, b, _, lists = _both(path)
+    assert len(lists) == len(ci) > 10 and b == a
+
+
+def test_message_lists_with_a_chunk_index_that_lies(tmp_path):
+    """A chunk holding log times outside its index entry (an index that lies): from that
+    chunk on the lists are the merge's, so the order is still messages()' order."""
+    import dataclasses  # noqa: F401  (the refs are NamedTuples: _replace)
+    run = _run(30.0)
+    f = V.write_mcap(run, tmp_path / 'x.mcap', chunk_size=8192)
+    with R.open_bag(f) as bag:
+        want = [(m.topic, m.log_time_ns, m.data) for m in bag.messages()]
+    for k in (0, 5, -1):
+        with R.open_bag(f) as bag:
+            sf = bag._storage_files[0]
+            refs = sorted(sf.chunks, key=lambda c: c.offset)
+            c = refs[k]
+            lie = c._replace(end=c.start + (c.end - c.start) // 2)     # ends too early
+            sf.chunks = [lie if x is c else x for x in sf.chunks]
+            got = [x for t, lt, d in bag.message_lists() for x in zip(t, lt, d)]
+            with R.open_bag(f) as ref:
+                ref._storage_files[0].chunks = list(sf.chunks)
+                want_lie = [(m.topic, m.log_time_ns, m.data) for m in ref.messages()]
+        assert got == want_lie
+        assert sorted(got) == sorted(want)

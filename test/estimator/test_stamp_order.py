@@ -1,9 +1,10 @@
 """The order in which ``estimate`` and ``map`` (``estimator.offline``) hand a bag's messages
 to the core: header-stamp order through a reorder buffer of ``reorder_horizon_s``.  The
-batched implementation (``_stamp_batches``) against the rule written out as a plain heap,
-one message at a time (the implementation before issue 23's speed-up), on streams with
-jitter, equal stamps, zero and big-endian stamps (log time), and late messages anywhere,
-batch boundaries included."""
+batched implementation (``_stamp_batches``, on the reader's lists) against the rule written
+out as a plain heap, one message at a time (the implementation before issue 23's speed-up),
+on streams with jitter, equal stamps, zero and big-endian stamps (log time), and late
+messages anywhere, list boundaries included; the vectorised header stamps against
+``_stamp_of``."""
 import heapq
 import random
 import struct
@@ -24,11 +25,15 @@ def _cdr(stamp_ns: int, big_endian: bool = False) -> bytes:
 
 
 class _Bag:
+    """The reader's ``message_lists``: lists of ``B`` messages (a chunk each)."""
+
     def __init__(self, msgs):
         self.msgs = msgs
 
-    def messages(self, topics):
-        return iter(self.msgs)
+    def message_lists(self, topics):
+        for i in range(0, len(self.msgs), B):
+            b = self.msgs[i:i + B]
+            yield [m.topic for m in b], [m.log_time_ns for m in b], [m.data for m in b]
 
 
 def _reference(msgs, horizon):
@@ -81,7 +86,7 @@ def _batched(msgs, horizon):
     return got, late[0]
 
 
-B = offline._BATCH
+B = 4096                    # messages per list (a chunk of the bundled field run: ~6850)
 
 
 @pytest.mark.parametrize('case', [
@@ -159,3 +164,21 @@ def test_equal_stamps_across_a_batch_boundary_keep_log_time_order():
     assert (got, late) == (want, want_late) and late == 0
     i = [x[1] for x in got].index(T - 5)
     assert got[i + 1][1] == head[-1].log_time_ns          # same stamp, later log time after
+
+
+def test_stamps_of_a_batch_are_stamp_of_each():
+    """The vectorised header stamps against ``_stamp_of`` one message at a time: short
+    data, big-endian, zero and negative stamps, the largest seconds, empty data, and log
+    times beyond the signed 64-bit range (the plain path)."""
+    datas = [_cdr(1_700_000_000_123_456_789), b'', b'\x00\x01\x00\x00' + bytes(7),
+             _cdr(5, big_endian=True), _cdr(0), b'\x00\x01\x00\x00' + struct.pack(
+                 '<iI', -3, 999_999_999), b'\x00\x01\x00\x00' + struct.pack(
+                 '<iI', 2**31 - 1, 2**32 - 1) + b'tail', b'\x00\x01' + bytes(10),
+             b'\x01\x01\x00\x00' + struct.pack('<iI', 7, 7)]
+    logs = [10 + i for i in range(len(datas))]
+    want = [offline._stamp_of(d, t) for d, t in zip(datas, logs)]
+    assert offline._stamps(datas, logs) == want
+    assert want[1:5] == [11, 12, 13, 14] and want[5] == -2_000_000_001
+    big = [2**64 - 1 - i for i in range(len(datas))]
+    assert offline._stamps(datas, big) == [offline._stamp_of(d, t) for d, t in zip(datas, big)]
+    assert offline._stamps([], []) == []

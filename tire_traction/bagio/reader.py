@@ -55,7 +55,10 @@ Example::
             ...   # RawMessage(topic, msgtype, log_time_ns, data), in log-time order
 """
 
+import collections
 import heapq
+import itertools
+import operator
 import re
 import shutil
 import sqlite3
@@ -79,7 +82,8 @@ _ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'
 _STORAGE_SUFFIXES = ('.mcap', '.db3')
 _COMPRESSED_SUFFIX = '.zstd'
 _RECORD_HEAD = struct.Struct('<BQ')         # MCAP record: opcode, length
-_LOG_TIME = attrgetter('log_time_ns')
+#: messages per list of :meth:`BagReader.message_lists` where a bag is not read chunk by chunk
+_LIST = 4096
 
 
 # ----------------------------------------------------------------------------- records
@@ -468,34 +472,87 @@ class _McapFile:
     def readable_bytes(self) -> int:
         return self.end_offset
 
+    def _ids(self, wanted) -> frozenset:
+        return frozenset(cid for cid, (topic, _, _) in self.channels.items()
+                         if wanted is None or topic in wanted)
+
+    def _sources(self, f, ids) -> list:
+        """``(start, rank, open)`` of the chunks holding ``ids`` and of the loose messages,
+        for :func:`_merge`."""
+        sources = []
+        for rank, c in enumerate(sorted(self.chunks, key=attrgetter('offset'))):
+            if c.ids is None or c.ids & ids:
+                sources.append((c.start, rank, partial(self._chunk_messages, f, c, ids)))
+        if self.loose:
+            sources.append((-1, -1, partial(self._loose_messages, ids)))
+        return sources
+
     def messages(self, wanted) -> Iterator[RawMessage]:
-        ids = frozenset(cid for cid, (topic, _, _) in self.channels.items()
-                        if wanted is None or topic in wanted)
+        ids = self._ids(wanted)
         if not ids:
             return
         with open(self.path, 'rb') as f:
-            sources = []
-            for rank, c in enumerate(sorted(self.chunks, key=attrgetter('offset'))):
-                if c.ids is None or c.ids & ids:
-                    sources.append((c.start, rank, partial(self._chunk_messages, f, c, ids)))
-            if self.loose:
-                sources.append((-1, -1, partial(self._loose_messages, ids)))
+            sources = self._sources(f, ids)
             if len(sources) == 1:
                 yield from sources[0][2]()
             else:
                 yield from _merge(sources)
 
-    def _chunk_messages(self, f, c: _ChunkRef, ids) -> List[RawMessage]:
-        """The chunk's messages on the channels ``ids``, sorted by log time (stable: file
-        order among equal ones); a chunk that fails (read, decompression, CRC, records) is
-        skipped and said.  The records are split by :func:`.mcap_records.chunk_messages`
-        (mcap's ``breakup_chunk`` for a chunk it leaves to it)."""
+    def message_lists(self, wanted) -> Iterator[tuple]:
+        """What :meth:`messages` yields, in its order, as ``(topics, log times, data)``
+        lists.  When the chunk index says the chunks follow each other in time (no loose
+        messages; each chunk, taken in the merge's order, ends before the next begins, or
+        at the same log time and before it in the file), one list per chunk read straight
+        through, each chunk checked to hold only log times within its index entry; from a
+        chunk that does not (an index that lies), and for any other file, the merge's
+        messages in lists of :data:`_LIST`."""
+        ids = self._ids(wanted)
+        if not ids:
+            return
+        with open(self.path, 'rb') as f:
+            sources = sorted(self._sources(f, ids), key=lambda s: (s[0], s[1]))
+            refs = {rank: c for rank, c in enumerate(sorted(self.chunks,
+                                                            key=attrgetter('offset')))}
+            straight = not self.loose and all(
+                refs[a[1]].end < b[0] or (refs[a[1]].end == b[0] and a[1] < b[1])
+                for a, b in zip(sources, sources[1:]))
+            k = 0
+            while straight and k < len(sources):
+                start, rank, _ = sources[k]
+                c = refs[rank]
+                split = self._chunk_split(f, c, ids)
+                times = split[1]
+                if times and (times[0] < c.start or times[-1] > c.end):
+                    pre = self._raw(split)
+                    sources[k] = (start, rank, lambda pre=pre: pre)
+                    break
+                if times:
+                    ch = self.channels
+                    topic = {cid: ch[cid][0] for cid in set(split[0])}
+                    yield [topic[cid] for cid in split[0]], times, split[2]
+                k += 1
+            else:
+                if straight:
+                    return
+            rest = sources[k:]
+            it = iter(rest[0][2]() if len(rest) == 1 else _merge(rest))
+            while True:
+                b = list(itertools.islice(it, _LIST))
+                if not b:
+                    return
+                yield [m.topic for m in b], [m.log_time_ns for m in b], [m.data for m in b]
+
+    def _chunk_split(self, f, c: _ChunkRef, ids) -> tuple:
+        """``(channel ids, log times, data)`` of the chunk's messages on the channels ``ids``,
+        sorted by log time (stable: file order among equal ones); a chunk that fails (read,
+        decompression, CRC, records) is skipped and said.  The records are split by
+        :func:`.mcap_records.chunk_messages` (mcap's ``breakup_chunk`` for a chunk it leaves
+        to it)."""
         from mcap.data_stream import ReadDataStream
         from mcap.records import Chunk, Message
         from mcap.stream_reader import breakup_chunk
 
         from .mcap_records import chunk_messages
-        ch = self.channels
         try:
             f.seek(c.offset + 9)
             chunk = Chunk.read(ReadDataStream(f))
@@ -504,16 +561,28 @@ class _McapFile:
                 recs = breakup_chunk(chunk, validate_crc=True)
         except Exception as exc:
             self._damaged_chunk(c.offset, exc)
-            return []
+            return [], [], []
         if split is None:
-            out = [RawMessage(ch[r.channel_id][0], ch[r.channel_id][1], r.log_time, r.data)
-                   for r in recs if type(r) is Message and r.channel_id in ids]
-        else:
-            names = {cid: ch[cid][:2] for cid in set(split[0])}
-            new = tuple.__new__
-            out = [new(RawMessage, names[cid] + (t, data)) for cid, t, data in zip(*split)]
-        out.sort(key=_LOG_TIME)                  # stable: file order among equal log times
-        return out
+            ms = [r for r in recs if type(r) is Message and r.channel_id in ids]
+            split = ([r.channel_id for r in ms], [r.log_time for r in ms],
+                     [r.data for r in ms])
+        cids, times, datas = split
+        if any(map(operator.gt, times, itertools.islice(times, 1, None))):
+            order = sorted(range(len(times)), key=times.__getitem__)    # stable
+            cids = [cids[i] for i in order]
+            times = [times[i] for i in order]
+            datas = [datas[i] for i in order]
+        return cids, times, datas
+
+    def _raw(self, split) -> List[RawMessage]:
+        ch = self.channels
+        name = {cid: ch[cid][:2] for cid in set(split[0])}
+        new = tuple.__new__
+        return [new(RawMessage, name[cid] + (lt, d)) for cid, lt, d in zip(*split)]
+
+    def _chunk_messages(self, f, c: _ChunkRef, ids) -> List[RawMessage]:
+        """The chunk's messages (:meth:`_chunk_split`) as RawMessage."""
+        return self._raw(self._chunk_split(f, c, ids))
 
     def _loose_messages(self, ids) -> Iterator[RawMessage]:
         """Messages outside chunks, in file order, up to the damage if any."""
@@ -928,14 +997,9 @@ class BagReader:
     def messages(self, topics: Optional[Iterable[str]] = None) -> Iterator[RawMessage]:
         """Yield RawMessage in log-time order (equal log times: storage order), decompressed
         when the bag is message-compressed."""
-        if not self._open:
-            raise BagError('reader is not open (use it as a context manager)')
-        wanted = set(topics) if topics is not None else None
-        self.messages_read = 0
-        self._counts = counts = {}
+        wanted = self._start_read(topics)
         files = self._storage_files
-        for sf in files:
-            sf.disordered = 0
+        counts = self._counts
         sources = [(-1 if sf.start_ns is None else sf.start_ns, rank,
                     partial(sf.messages, wanted)) for rank, sf in enumerate(files)]
         it = sources[0][2]() if len(sources) == 1 else _merge(sources)
@@ -955,6 +1019,59 @@ class BagReader:
             raise self._fail(exc) from None
         finally:
             self.messages_read = n
+        self._end_read(wanted, bad)
+
+    def message_lists(self, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
+        """The messages of :meth:`messages` (same order, same decompression, counts and
+        warnings) as ``(topics, log times [ns], data)`` lists: for one MCAP storage file, a
+        list per chunk where its chunks follow each other in time (``_McapFile``'s
+        ``message_lists``); for other bags, lists of :data:`_LIST` messages.  For readers
+        of whole chunks at a time: no RawMessage per message."""
+        files = self._storage_files
+        if len(files) != 1 or not isinstance(files[0], _McapFile):
+            it = self.messages(topics)
+            while True:
+                b = list(itertools.islice(it, _LIST))
+                if not b:
+                    return
+                yield [m.topic for m in b], [m.log_time_ns for m in b], [m.data for m in b]
+        wanted = self._start_read(topics)
+        counts = self._counts
+        n = 0
+        bad: Dict[str, int] = {}
+        z = _ZSTD_MAGIC
+        compressed = operator.methodcaller('startswith', z)
+        try:
+            for tops, times, datas in files[0].message_lists(wanted):
+                if any(map(compressed, datas)):
+                    ms = [RawMessage(t, '', lt, d) for t, lt, d in zip(tops, times, datas)]
+                    ms = [m if m.data[:4] != z else self._decompress_message(m, bad)
+                          for m in ms]
+                    ms = [m for m in ms if m is not None]
+                    tops, times, datas = ([m.topic for m in ms], [m.log_time_ns for m in ms],
+                                          [m.data for m in ms])
+                n += len(tops)
+                for t, k in collections.Counter(tops).items():
+                    counts[t] = counts.get(t, 0) + k
+                if tops:
+                    yield tops, times, datas
+        except BagError as exc:
+            raise self._fail(exc) from None
+        finally:
+            self.messages_read = n
+        self._end_read(wanted, bad)
+
+    def _start_read(self, topics) -> Optional[set]:
+        if not self._open:
+            raise BagError('reader is not open (use it as a context manager)')
+        self.messages_read = 0
+        self._counts = {}
+        for sf in self._storage_files:
+            sf.disordered = 0
+        return set(topics) if topics is not None else None
+
+    def _end_read(self, wanted, bad: Dict[str, int]) -> None:
+        files = self._storage_files
         self.bytes_read = sum(sf.readable_bytes for sf in files)
         for topic, k in bad.items():
             self._warn(f'{topic}: {k} message(s) whose zstd data could not be decompressed '

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import bisect
 import heapq
-import itertools
 import math
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional
+
+import numpy as np
 
 from ..bagio import BagError, open_bag
 from ..config import NODE_NAME, identify_settings, is_tractor
@@ -101,8 +102,28 @@ def _inputs(bag, namespace: str, p: Dict[str, Any]):
     return inputs
 
 
-#: messages read per batch by :func:`_stamp_batches`
-_BATCH = 4096
+def _stamps(datas: list, logs: list) -> list:
+    """:func:`_stamp_of` of every message of a batch at once (numpy): the header stamp of a
+    little-endian CDR message of at least 12 bytes, else (or when it is zero) the log
+    time [ns]."""
+    n = len(datas)
+    if not n or max(logs) >= 1 << 63:       # (log times are unsigned 64-bit in MCAP)
+        return [_stamp_of(d, t) for d, t in zip(datas, logs)]
+    lens = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+    out = np.array(logs, dtype=np.int64)
+    ok = np.flatnonzero(lens >= 12)
+    if ok.size:
+        start = np.zeros(n, dtype=np.int64)
+        np.cumsum(lens[:-1], out=start[1:])
+        buf = np.frombuffer(b"".join(datas), dtype=np.uint8)
+        head = buf[start[ok, None] + np.arange(12)]
+        le = (head[:, 0] == 0) & (head[:, 1] == 1)
+        sec = np.ascontiguousarray(head[:, 4:8]).view("<i4").ravel().astype(np.int64)
+        nsec = np.ascontiguousarray(head[:, 8:12]).view("<u4").ravel().astype(np.int64)
+        t = sec * 1_000_000_000 + nsec
+        use = le & (t != 0)
+        out[ok[use]] = t[use]
+    return out.tolist()
 
 
 def _stamp_batches(bag, topics, horizon: int, late: list, bar=None):
@@ -111,35 +132,30 @@ def _stamp_batches(bag, topics, horizon: int, late: list, bar=None):
     that came later than the buffer could reorder.
 
     The rule is a heap: after each message, everything stamped more than ``horizon`` before
-    the newest stamp is released in (stamp, log time, read order).  Read in batches of
-    :data:`_BATCH`, a batch none of whose messages is late releases the same messages in the
-    same order when it is sorted in with what waits and cut at the horizon (a message
-    released before a later one of the batch is never greater than it, or that one would be
-    late); a batch with a late message goes through the heap message by message."""
-    heap: list = []                   # waiting: a heap (sorted after a batch without late)
+    the newest stamp is released in (stamp, log time, read order).  Read as the reader's
+    lists (:meth:`~tire_traction.bagio.reader.BagReader.message_lists`: a chunk each), a
+    list none of whose messages is late releases the same messages in the same order when
+    it is sorted in with what waits and cut at the horizon (a message released before a
+    later one of the list is never greater than it, or that one would be late); a list with
+    a late message goes through the heap message by message."""
+    heap: list = []                   # waiting: a heap (sorted after a list without late)
     seq = 0
     newest = None
-    stamp_of = _stamp_of
-    it = iter(bag.messages(list(topics)))
-    while True:
-        batch = list(itertools.islice(it, _BATCH))
-        if not batch:
-            break
-        items = [(stamp_of(m.data, m.log_time_ns), m.log_time_ns, seq + i, m.topic, m.data)
-                 for i, m in enumerate(batch)]
-        seq += len(items)
+    for tops, logs, datas in bag.message_lists(list(topics)):
+        stamps = _stamps(datas, logs)
+        n = len(stamps)
+        items = list(zip(stamps, logs, range(seq, seq + n), tops, datas))
+        seq += n
         if bar is not None:
-            bar.update(len(items))
-        top = newest
-        in_order = True
-        for x in items:
-            st = x[0]
-            if top is None or st > top:
-                top = st
-            elif st < top - horizon:
-                in_order = False
-                break
-        if in_order:
+            bar.update(n)
+        st = np.array(stamps, dtype=np.int64)
+        before = np.maximum.accumulate(st)
+        top = int(before[-1]) if newest is None else max(newest, int(before[-1]))
+        before[1:] = before[:-1]
+        before[0] = st[0] if newest is None else newest
+        if newest is not None:
+            np.maximum(before, newest, out=before)
+        if not np.any(st < before - horizon):
             newest = top
             heap.extend(items)
             heap.sort()
