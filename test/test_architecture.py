@@ -242,9 +242,6 @@ REPLACEMENTS_ALLOWED = {
     # (module, attribute): rclpy's Subscription.callback is the data attribute rclpy calls;
     # the node's start-up queue (docs/node.md "Start-up") sets it once it is ready
     ('tire_traction.estimator.node', 'callback'),
-    # the node's argv parser: ArgumentParser.error replaced by a one-line refusal (session,
-    # issue 22; cli.common's subclass is the way without replacing)
-    ('tire_traction.estimator.main', 'error'),
 }
 
 

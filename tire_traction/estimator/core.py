@@ -84,7 +84,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional
 
 from ..config import (IDENTIFY_PARAMETERS, NODE_PARAMETERS, PARAMETERS, VEHICLE_PARAMETERS,
                       identify_defaults, identify_settings, validate, validate_vehicle)
-from ..config.node import DEFAULT_ROLLING_RADIUS_M, LIVE_NODE_PARAMETERS, node_values
+from ..config.node import LIVE_NODE_PARAMETERS, node_values
 from ..config.spec import check_value
 from ..errors import ConfigurationError, ModelError, ParameterError
 from ..signals import make_decoder
@@ -109,16 +109,16 @@ _GROUND, _FORCE = Signal.GROUND, Signal.FORCE
 class CoreSettings:
     """The node parameters the core uses (SI units), from a parameter dict."""
 
-    rolling_radius_m: float = DEFAULT_ROLLING_RADIUS_M
-    sync_tolerance_s: float = 0.02
-    interpolation_span_s: float = 0.1
-    smoothing_window: int = 1
-    stale_timeout_s: float = 0.5
-    wheel_type: str = "joint_state"
-    ground_type: str = "twist"
+    rolling_radius_m: float = NODE_PARAMETERS['rolling_radius_m'].default
+    sync_tolerance_s: float = NODE_PARAMETERS['sync_tolerance_s'].default
+    interpolation_span_s: float = NODE_PARAMETERS['interpolation_span_s'].default
+    smoothing_window: int = NODE_PARAMETERS['smoothing_window'].default
+    stale_timeout_s: float = NODE_PARAMETERS['stale_timeout_s'].default
+    wheel_type: str = NODE_PARAMETERS['wheel_speed_type'].default
+    ground_type: str = NODE_PARAMETERS['ground_speed_type'].default
     wheel_joints: tuple = ()
-    slip_reference: str = "ground"
-    clock_jump_threshold_s: float = 1.0
+    slip_reference: str = NODE_PARAMETERS['slip_reference'].default
+    clock_jump_threshold_s: float = NODE_PARAMETERS['clock_jump_threshold_s'].default
     horizon_s: float = 5.0
 
     @classmethod

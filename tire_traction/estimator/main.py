@@ -131,7 +131,11 @@ def parse_cli(argv: List[str]):
 
     from ..config.node import NODE_PARAMETERS
     from ..errors import ConfigurationError
-    p = argparse.ArgumentParser(
+    class Parser(argparse.ArgumentParser):
+        def error(self, message):     # one line (main prints it), not argparse's usage block
+            raise ConfigurationError(message)
+
+    p = Parser(
         prog='estimator',
         description='tire_traction estimator node: live slip, predicted/measured net traction '
                     'and tractive efficiency from wheel speed, ground speed and drawbar force; '
@@ -142,10 +146,6 @@ def parse_cli(argv: List[str]):
                '(soil.*, tyre.*, model.*).')
     p.add_argument('--executor', choices=('events', 'single'), default=None,
                    help="override the 'executor' parameter")
-
-    def refuse(message):          # one line (main prints it), not argparse's usage block
-        raise ConfigurationError(message)
-    p.error = refuse
     return p.parse_args(argv)
 
 
