@@ -231,13 +231,7 @@ TREES = {mod: ast.parse(path.read_text(), str(path)) for mod, path in MODULES.it
 _NAMEDTUPLE_API = {'_replace', '_asdict', '_fields', '_make', '_field_defaults'}
 #: known exceptions, each with its owner; an entry is removed when its code is fixed (a
 #: stale entry fails test_the_allow_lists_name_only_what_exists)
-GETATTR_PATCHES_ALLOWED = {
-    # (module, attribute): the node shell's start-up order; the session helper (issue 22)
-    # reworks node.py and removes them
-    ('tire_traction.estimator.node', '_finished'),
-    ('tire_traction.estimator.node', 'core'),
-    ('tire_traction.estimator.node', '_parameter_overrides'),
-}
+GETATTR_PATCHES_ALLOWED: set = set()     # (module, attribute); none left (issue 22)
 REPLACEMENTS_ALLOWED = {
     # (module, attribute): rclpy's Subscription.callback is the data attribute rclpy calls;
     # the node's start-up queue (docs/node.md "Start-up") sets it once it is ready

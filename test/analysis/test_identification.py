@@ -142,7 +142,7 @@ def feed_like_the_core(ident, bag, poll_period_s=1.0):
     duplicates and non-finite values dropped as the core drops them, fed where the core's
     _dispatch would feed them; poll() on the receipt clock every diagnostics period, then
     the idle flush the node's timer gives when the inputs stop."""
-    groups = WheelGroups((), 0.79)
+    groups = WheelGroups((), rolling_radius=0.79)
     dec = {"/wheel_speed": make_decoder("wheel", JOINT_STATE, groups.joints),
            "/ground_speed": make_decoder("ground", TWIST_STAMPED),
            "/drawbar_force": make_decoder("force", WRENCH_STAMPED)}

@@ -22,23 +22,23 @@ def test_rolling_radius_default_is_half_table_1s_outer_diameter():
     assert NODE_PARAMETERS['rolling_radius_m'].default == DEFAULT_ROLLING_RADIUS_M
 
 
-def test_lower_layers_default_to_the_same_rolling_radius():
-    """model.vehicle.Axle and signals.WheelGroups may not import config (layering): their
-    defaults are the same number, and the code imports it everywhere else."""
+def test_lower_layers_take_the_rolling_radius_from_their_caller():
+    """model.vehicle.Axle and signals.WheelGroups may not import config (layering), so they
+    have no default of their own: every caller passes the radius (config's, or the node's
+    parameter), and the segmenter's default is the config constant."""
     from tire_traction.analysis.segmentation import SegmentationConfig
     from tire_traction.model.vehicle import Axle
     from tire_traction.signals.decode import WheelGroups
     axle = {f.name: f.default for f in dataclasses.fields(Axle)}
-    assert axle['rolling_radius'] == DEFAULT_ROLLING_RADIUS_M
-    assert inspect.signature(WheelGroups).parameters['rolling_radius'].default == \
-        DEFAULT_ROLLING_RADIUS_M
+    assert axle['rolling_radius'] is dataclasses.MISSING
+    assert inspect.signature(WheelGroups).parameters['rolling_radius'].default is \
+        inspect.Parameter.empty
     assert SegmentationConfig().rolling_radius_m == DEFAULT_ROLLING_RADIUS_M
 
 
 def test_no_other_literal_rolling_radius_in_the_code():
-    """The number itself appears only where it is defined (config/node.py) and in the two
-    layers that cannot import it (checked above)."""
-    allowed = {'config/node.py', 'model/vehicle.py', 'signals/decode.py'}
+    """The number itself appears only where it is defined (config/node.py)."""
+    allowed = {'config/node.py'}
     found = []
     for p in sorted(PKG.rglob('*.py')):
         rel = p.relative_to(PKG).as_posix()
@@ -91,8 +91,8 @@ def test_the_lead_rule_is_written_once():
 
 def test_settings_defaults_are_the_specs():
     """The SI settings objects' own defaults are the parameter specs' (IdentifySettings and
-    AdviceSettings take them from the specs; the core's CoreSettings writes them out, so
-    this ties them): a default changed in one place only fails here."""
+    AdviceSettings and the core's CoreSettings take them from the specs; this keeps it so):
+    a default changed in one place only fails here."""
     from tire_traction.config import AdviceSettings, IdentifySettings, identify_settings
     from tire_traction.estimator.core import CoreSettings
     assert identify_settings({}) == (IdentifySettings(), AdviceSettings())

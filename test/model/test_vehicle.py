@@ -12,6 +12,7 @@ import pytest
 from scipy.optimize import brentq
 
 from tire_traction.config import build_model, build_tractor, defaults
+from tire_traction.config.node import DEFAULT_ROLLING_RADIUS_M as R     # [m]
 from tire_traction.errors import ModelError
 from tire_traction.model import MODEL_KINDS
 from tire_traction.model.vehicle import Axle, TractorModel, Vehicle
@@ -267,12 +268,12 @@ def test_no_transfer_and_undriven_front_without_wheels():
 
 
 def test_vehicle_checks():
-    a = Axle(10e3, False, 2)
+    a = Axle(10e3, False, 2, R)
     with pytest.raises(ModelError, match='rear axle must be driven'):
-        Vehicle(2.5, 0.5, 0.0, a, Axle(20e3, False, 2))
+        Vehicle(2.5, 0.5, 0.0, a, Axle(20e3, False, 2, R))
     with pytest.raises(ModelError, match='wheelbase'):
-        Vehicle(0.0, 0.5, 0.0, a, Axle(20e3, True, 2))
-    v = Vehicle(2.5, 0.5, 0.02, a, Axle(20e3, True, 2))
+        Vehicle(0.0, 0.5, 0.0, a, Axle(20e3, True, 2, R))
+    v = Vehicle(2.5, 0.5, 0.02, a, Axle(20e3, True, 2, R))
     assert v.weight == 30e3 and v.transfer_ratio == pytest.approx(0.2)
     # a given pull moves P h / L = 1000 * 0.5 / 2.5 N from the front axle to the rear
     st = build_tractor(*params()).solve(0.1, pull=1000.0)
@@ -589,7 +590,7 @@ def test_vehicle_checks_name_the_parameter():
     not finite, hitch height < 0 or not finite, lead <= -1 or not finite, an undriven or
     wheel-less rear, an axle with wheels but no positive finite load; a front of no wheels
     may carry nothing (and then weighs nothing and is not driven)."""
-    f, r = Axle(10e3, False, 2), Axle(20e3, True, 2)
+    f, r = Axle(10e3, False, 2, R), Axle(20e3, True, 2, R)
     for kw, name in (({'wheelbase': 0.0}, 'vehicle.wheelbase_m'),
                      ({'wheelbase': -1.0}, 'vehicle.wheelbase_m'),
                      ({'wheelbase': math.inf}, 'vehicle.wheelbase_m'),
@@ -597,11 +598,11 @@ def test_vehicle_checks_name_the_parameter():
                      ({'hitch_height': math.nan}, 'vehicle.hitch_height_m'),
                      ({'front_lead': -1.0}, 'vehicle.front_lead'),
                      ({'front_lead': math.inf}, 'vehicle.front_lead'),
-                     ({'rear': Axle(20e3, False, 2)}, 'axle.rear.driven'),
-                     ({'rear': Axle(20e3, True, 0)}, 'axle.rear.driven'),
-                     ({'rear': Axle(0.0, True, 2)}, 'axle.rear.static_load_kn'),
-                     ({'front': Axle(math.nan, False, 2)}, 'axle.front.static_load_kn'),
-                     ({'front': Axle(-5.0, True, 2)}, 'axle.front.static_load_kn')):
+                     ({'rear': Axle(20e3, False, 2, R)}, 'axle.rear.driven'),
+                     ({'rear': Axle(20e3, True, 0, R)}, 'axle.rear.driven'),
+                     ({'rear': Axle(0.0, True, 2, R)}, 'axle.rear.static_load_kn'),
+                     ({'front': Axle(math.nan, False, 2, R)}, 'axle.front.static_load_kn'),
+                     ({'front': Axle(-5.0, True, 2, R)}, 'axle.front.static_load_kn')):
         args = dict(wheelbase=2.5, hitch_height=0.5, front_lead=0.0, front=f, rear=r)
         args.update(kw)
         with pytest.raises(ModelError) as e:
@@ -609,10 +610,10 @@ def test_vehicle_checks_name_the_parameter():
         assert e.value.name == name, kw
     ok = Vehicle(2.5, 0.0, -0.99, f, r)
     assert ok.transfer_ratio == 0.0 and ok.weight == 30e3
-    none = Vehicle(2.5, 0.5, 0.0, Axle(0.0, True, 0), r)
+    none = Vehicle(2.5, 0.5, 0.0, Axle(0.0, True, 0, R), r)
     assert none.weight == 20e3 and none.front_driven is False
     assert none.front.static_wheel_load == 0.0 and r.static_wheel_load == 10e3
-    assert Vehicle(2.5, 0.5, 0.0, Axle(10e3, True, 2), r).front_driven is True
+    assert Vehicle(2.5, 0.5, 0.0, Axle(10e3, True, 2, R), r).front_driven is True
     assert none.axle('front') is none.front and none.axle('rear') is r
 
 

@@ -7,6 +7,7 @@ import random
 import numpy as np
 import pytest
 
+from tire_traction.config.node import DEFAULT_ROLLING_RADIUS_M as R   # [m] (JointState: unused)
 from tire_traction.errors import SignalError
 from tire_traction.signals import (JOINT_STATE, ODOMETRY, TWIST_STAMPED, WRENCH_STAMPED,
                                    WheelGroups, make_decoder, normalize_type, type_matches)
@@ -167,14 +168,14 @@ def test_wheel_groups_mean_agreement_and_power(store):
     t = 10**9
     both = _rb_joint_state(store, t, ('l', 'r'), (2.0, 2.01), (100.0, 200.0))
     r = make_decoder('wheel', JOINT_STATE)(both)
-    (w, p), = WheelGroups().split(r)                       # no joint selected: they agree
+    (w, p), = WheelGroups(rolling_radius=R).split(r)         # no joint selected: they agree
     assert w == pytest.approx(2.005) and p == pytest.approx(100 * 2.0 + 200 * 2.01)
     apart = make_decoder('wheel', JOINT_STATE)(
         _rb_joint_state(store, t, ('front_l', 'rear_l'), (2.0, 2.5)))
     with pytest.raises(SignalError) as e:
-        WheelGroups().split(apart)
+        WheelGroups(rolling_radius=R).split(apart)
     assert 'front_l' in str(e.value) and 'rear_l' in str(e.value) and 'wheel_joint' in str(e.value)
-    g = WheelGroups((('rear_l',), ('front_l',)))
+    g = WheelGroups((('rear_l',), ('front_l',)), rolling_radius=R)
     r = make_decoder('wheel', JOINT_STATE, g.joints)(
         _rb_joint_state(store, t, ('front_l', 'rear_l'), (2.0, 2.5)))
     (wr, pr), (wf, pf) = g.split(r)
@@ -417,19 +418,21 @@ def test_wheel_groups_and_readings_by_hand(store):
     assert om == 1.58 / 0.5 and math.isnan(pw)
     one = make_decoder('wheel', JOINT_STATE, ('r',))(
         _rb_joint_state(store, t, ('l', 'r'), (2.0, 2.5), (300.0, 400.0)))
-    assert WheelGroups((('r',),)).split(one) == ((2.5, 400.0 * 2.5),)
+    assert WheelGroups((('r',),), rolling_radius=R).split(one) == ((2.5, 400.0 * 2.5),)
     assert WheelReading(t, ('a',), (2.0,), (10.0,)).linear is False
-    assert WheelGroups().split(WheelReading(t, ('a',), (2.0,), (10.0,))) == ((2.0, 20.0),)
+    assert WheelGroups(rolling_radius=R).split(
+        WheelReading(t, ('a',), (2.0,), (10.0,))) == ((2.0, 20.0),)
     # exactly 1 % apart (100 - 99 == 0.01 * 100 in floats): they agree; a bit more: refused
     edge = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
                                                               (99.0, 100.0)))
-    (om, pw), = WheelGroups().split(edge)
+    (om, pw), = WheelGroups(rolling_radius=R).split(edge)
     assert om == 99.5 and math.isnan(pw)
     apart = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
                                                                (98.99, 100.0)))
     with pytest.raises(SignalError, match='differ by more than 1%'):
-        WheelGroups().split(apart)
-    assert [WheelGroups(g).n_groups for g in ((), (('a',),), (('a',), ('b', 'c')))] == [1, 1, 2]
+        WheelGroups(rolling_radius=R).split(apart)
+    assert [WheelGroups(g, rolling_radius=R).n_groups
+            for g in ((), (('a',),), (('a',), ('b', 'c')))] == [1, 1, 2]
 
 
 def test_library_path_joint_state_reasons(store):

@@ -136,11 +136,12 @@ def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = DEFAULT_R
     add_sig, add_t, add_v = sink.appenders()
     skipped: Dict[str, Dict[str, int]] = {}
     warnings: List[str] = []
-    groups = WheelGroups((topics.joints,) if topics.joints else (), rolling_radius_m)
+    groups = WheelGroups((topics.joints,) if topics.joints else (), rolling_radius=rolling_radius_m)
     power_groups = None
     if topics.power_joints and topics.joints and \
             tuple(topics.power_joints) != tuple(topics.joints):
-        groups = WheelGroups((topics.joints, topics.power_joints), rolling_radius_m)
+        groups = WheelGroups((topics.joints, topics.power_joints),
+                             rolling_radius=rolling_radius_m)
         power_groups = groups
     with open_bag(path) as bag:
         wtype = bag.require(topics.wheel, SIGNAL_TYPES["wheel"], type_matches)

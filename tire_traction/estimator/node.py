@@ -178,6 +178,9 @@ class TractionEstimator(Node):
 
     def __init__(self, *, log_encoder: str = 'fast', **kwargs):
         self._log_encoder = log_encoder
+        # set before rclpy's Node.__init__, which may fail (use_sim_time) or call back
+        self._finished = False
+        self.core = None
         services = kwargs.pop('start_parameter_services', True)
         try:
             super().__init__(NODE_NAME, start_parameter_services=False, **kwargs)
@@ -190,8 +193,6 @@ class TractionEstimator(Node):
         self._pending = None
         self._writer = None
         self._intake = None
-        self._finished = False
-        self.core = None
         self.session = None
         self._ch = LogChannels()
         self._clock = self.get_clock()
@@ -394,7 +395,7 @@ class TractionEstimator(Node):
     def finish(self) -> None:
         """The inputs end (the node stops): the online identifier closes its open pass and
         publishes (and logs) its last ``~/soil_estimate``; called once, before the log closes."""
-        if getattr(self, '_finished', False) or getattr(self, 'core', None) is None:
+        if self._finished or self.core is None:
             return
         self._finished = True
         try:
@@ -408,7 +409,7 @@ class TractionEstimator(Node):
         parameter has finite bounds, so NaN and inf are out of range) turned into
         :class:`ConfigurationError` naming the parameter, its value and what is allowed."""
         from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-        given = getattr(self, '_parameter_overrides', {}).get(name)
+        given = self._parameter_overrides.get(name)
         try:
             self.declare_parameter(name, value, d)
         except InvalidParameterTypeException:
@@ -444,7 +445,7 @@ class TractionEstimator(Node):
         declared first, before the subscriptions, which they configure; a value outside its
         choices is refused here (:func:`~tire_traction.config.spec.check_value`)."""
         from ..config.spec import check_value
-        self._declare_specs(NODE_PARAMETERS, getattr(self, '_parameter_overrides', {}))
+        self._declare_specs(NODE_PARAMETERS, self._parameter_overrides)
         try:
             for name, spec in NODE_PARAMETERS.items():
                 check_value(spec, self.get_parameter(name).value, strict=True)
@@ -456,7 +457,7 @@ class TractionEstimator(Node):
         no declared parameter is refused."""
         from ..config import (ALL_PARAMETERS, IDENTIFY_PARAMETERS, PARAMETERS,
                               VEHICLE_PARAMETERS, unknown_message)
-        overrides = getattr(self, '_parameter_overrides', {})
+        overrides = self._parameter_overrides
         for specs in (PARAMETERS, VEHICLE_PARAMETERS, IDENTIFY_PARAMETERS):
             self._declare_specs(specs, overrides)
         # rclpy ignores overrides of undeclared parameters (a typo in a params file would go

@@ -27,7 +27,7 @@ class SingleWheelMode(VehicleMode):
 
     def wheel_groups(self, settings, vehicle_params: Mapping[str, Any]) -> WheelGroups:
         j = settings.wheel_joints
-        return WheelGroups((j,) if j else (), settings.rolling_radius_m)
+        return WheelGroups((j,) if j else (), rolling_radius=settings.rolling_radius_m)
 
     def build(self, params, vehicle_params):
         return build_model(params), None

@@ -63,7 +63,8 @@ class TractorMode(VehicleMode):
             raise ConfigurationError("vehicle.kind tractor needs axle.rear.joints: the "
                                      "JointState names of the rear wheels", "axle.rear.joints")
         front = tuple(vehicle_params["axle.front.joints"] or ())
-        return WheelGroups((rear, front) if front else (rear,), settings.rolling_radius_m)
+        return WheelGroups((rear, front) if front else (rear,),
+                           rolling_radius=settings.rolling_radius_m)
 
     # ------------------------------------------------------------------ settings, models
     def apply_settings(self, settings) -> None:

@@ -106,7 +106,7 @@ class Axle:
     static_load: float
     driven: bool
     wheels: int
-    rolling_radius: float = 0.79
+    rolling_radius: float
     joints: Tuple[str, ...] = ()
 
     @property

@@ -240,7 +240,7 @@ class WheelGroups:
     ``rolling_radius`` [m] converts a TwistStamped wheel speed (omega r) to omega.
     """
 
-    def __init__(self, groups: Sequence[Sequence[str]] = (), rolling_radius: float = 0.79):
+    def __init__(self, groups: Sequence[Sequence[str]] = (), *, rolling_radius: float):
         self.groups = tuple(tuple(g) for g in groups)
         self.joints = tuple(dict.fromkeys(j for g in self.groups for j in g))
         self._index = tuple(tuple(self.joints.index(j) for j in g) for g in self.groups)
