@@ -61,13 +61,16 @@ def test_search_rates_interleaves_the_kinds_step_by_step(rb, monkeypatch):
 
 @pytest.mark.skipif(not os.path.isdir('/proc/self/task'), reason='needs Linux /proc')
 def test_thread_ticks_sees_a_busy_thread(rb):
+    """The busy thread runs until the main thread has read the ticks (an event, not a time
+    budget: on a loaded machine the thread may start after any fixed budget has passed and
+    be gone before it is read)."""
     tid = []
-    stop = time.monotonic() + 0.3
+    read = threading.Event()
 
     def busy():
         tid.append(threading.get_native_id())
         x = 0
-        while time.monotonic() < stop:
+        while not read.is_set():
             x += 1
 
     a = rb._thread_ticks()
@@ -76,7 +79,9 @@ def test_thread_ticks_sees_a_busy_thread(rb):
     while not tid:
         time.sleep(0.001)
     mid = rb._thread_ticks()
-    t.join()
+    read.set()
+    t.join(timeout=10)
+    assert not t.is_alive()
     assert threading.main_thread().native_id in a
     assert tid[0] in mid and tid[0] not in a
     assert all(isinstance(v, int) and v >= 0 for v in mid.values())
