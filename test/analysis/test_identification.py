@@ -16,8 +16,8 @@ from tire_traction.analysis.identification import (OnlineIdentifier, SoilPredict
 from tire_traction.analysis.segmentation import FORCE
 from tire_traction.bagio import open_bag
 from tire_traction.config import build_model, defaults, validate
-from tire_traction.signals import (JOINT_STATE, TWIST_STAMPED, WRENCH_STAMPED, WheelGroups,
-                                   make_decoder)
+from tire_traction.signals import (JOINT_STATE, TWIST_STAMPED, WRENCH_STAMPED, Signal,
+                                   WheelGroups, make_decoder)
 from tire_traction.synth.soil_runs import SOIL_A, SOIL_B, SOIL_CI, soil_run
 
 BAG = Path(__file__).resolve().parents[2] / "bags" / "plowing_u650"
@@ -143,9 +143,9 @@ def feed_like_the_core(ident, bag, poll_period_s=1.0):
     _dispatch would feed them; poll() on the receipt clock every diagnostics period, then
     the idle flush the node's timer gives when the inputs stop."""
     groups = WheelGroups((), rolling_radius=0.79)
-    dec = {"/wheel_speed": make_decoder("wheel", JOINT_STATE, groups.joints),
-           "/ground_speed": make_decoder("ground", TWIST_STAMPED),
-           "/drawbar_force": make_decoder("force", WRENCH_STAMPED)}
+    dec = {"/wheel_speed": make_decoder(Signal.WHEEL, JOINT_STATE, groups.joints),
+           "/ground_speed": make_decoder(Signal.GROUND, TWIST_STAMPED),
+           "/drawbar_force": make_decoder(Signal.FORCE, WRENCH_STAMPED)}
     last = {}
     next_poll = None
     now = 0.0

@@ -15,11 +15,11 @@ from tire_traction import bagio
 from tire_traction.analysis.runs import RunTopics, read_run
 from tire_traction.bagio import reader as R
 from tire_traction.errors import TireTractionError
-from tire_traction.signals import SIGNAL_TYPES, make_decoder, type_matches
+from tire_traction.signals import SIGNAL_TYPES, Signal, make_decoder, type_matches
 
 from helpers.bags import JS, OD, T0, TOPICS, TW, WR, make_msg, simple_streams, store, write_bag
 
-SIGNAL_OF = {t: s for s, t in TOPICS.items()}
+SIGNAL_OF = {t: Signal[s.upper()] for s, t in TOPICS.items()}   # helpers' keys: signal names
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -38,7 +38,8 @@ def decode(raw, joints=()):
 
 def require_all(bag):
     """The three topics checked as a run reader checks them; {signal: recorded type}."""
-    return {sig: bag.require(t, SIGNAL_TYPES[sig], type_matches) for sig, t in TOPICS.items()}
+    return {sig: bag.require(t, SIGNAL_TYPES[Signal[sig.upper()]], type_matches)
+            for sig, t in TOPICS.items()}
 
 
 # ----------------------------------------------------------------------------- round trips
@@ -287,7 +288,7 @@ def test_streaming_memory_is_flat(tmp_path):
     import tracemalloc
     p = write_bag(tmp_path / 'b', simple_streams(n=20000))
     with R.open_bag(p) as bag:
-        decoders = {t: make_decoder(sig, bag.topics[t].msgtype) for sig, t in TOPICS.items()}
+        decoders = {t: make_decoder(SIGNAL_OF[t], bag.topics[t].msgtype) for t in TOPICS.values()}
         it = (decoders[m.topic](m.data) for m in bag.messages(TOPICS.values()))
         for _ in range(1000):
             next(it)

@@ -10,7 +10,8 @@ import pytest
 from tire_traction.config.node import DEFAULT_ROLLING_RADIUS_M as R   # [m] (JointState: unused)
 from tire_traction.errors import SignalError
 from tire_traction.signals import (JOINT_STATE, ODOMETRY, TWIST_STAMPED, WRENCH_STAMPED,
-                                   WheelGroups, make_decoder, normalize_type, type_matches)
+                                   Signal, WheelGroups, make_decoder, normalize_type,
+                                   type_matches)
 from tire_traction.signals.cdr import MISSING, JointStateReader, header_double, odometry_speed
 
 
@@ -70,11 +71,11 @@ def _rb_wrench(store, t, f, frame=''):
 
 def test_rosbags_serialized_messages(store):
     t = 1_700_000_000_123_456_789
-    r = make_decoder('wheel', JOINT_STATE, ('b',))(
+    r = make_decoder(Signal.WHEEL, JOINT_STATE, ('b',))(
         _rb_joint_state(store, t, ('a', 'b'), (1.0, 2.5), (10.0, 20.0), frame='base_link'))
     assert r.stamp_ns == t and r.velocity == (2.5,) and r.effort == (20.0,)
-    assert make_decoder('ground', TWIST_STAMPED)(_rb_twist(store, t, 1.8, 'radar')) == (t, 1.8)
-    assert make_decoder('force', WRENCH_STAMPED)(_rb_wrench(store, t, -3.5)) == (t, -3.5)
+    assert make_decoder(Signal.GROUND, TWIST_STAMPED)(_rb_twist(store, t, 1.8, 'radar')) == (t, 1.8)
+    assert make_decoder(Signal.FORCE, WRENCH_STAMPED)(_rb_wrench(store, t, -3.5)) == (t, -3.5)
 
 
 def test_mcap_ros2_encoded_messages():
@@ -86,7 +87,7 @@ def test_mcap_ros2_encoded_messages():
     buf = enc({'header': {'stamp': {'sec': 5, 'nanosec': 7}, 'frame_id': 'x'},
                'name': ['left', 'right'], 'position': [], 'velocity': [3.0, 3.01],
                'effort': [1.0, 2.0]})
-    r = make_decoder('wheel', JOINT_STATE)(buf)
+    r = make_decoder(Signal.WHEEL, JOINT_STATE)(buf)
     assert r.stamp_ns == 5_000_000_007 and r.names == ('left', 'right')
     assert r.velocity == (3.0, 3.01) and r.effort == (1.0, 2.0)
 
@@ -105,7 +106,7 @@ def test_trailing_padding_of_rclpy_serializer_is_accepted():
     raw = serialize_message(m)
     with pytest.raises(Exception):      # the library the bag reader used before
         get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, JOINT_STATE)
-    r = make_decoder('wheel', JOINT_STATE)(raw)
+    r = make_decoder(Signal.WHEEL, JOINT_STATE)(raw)
     assert r.velocity == (1.0, 1.005)
     # and the library fallback takes it too (not only the struct fast path)
     from tire_traction.signals.decode import library_decoder
@@ -129,7 +130,7 @@ def test_big_endian_cdr_goes_through_the_library_decoder(store):
     body += struct.pack('>6d', 123.5, 0, 0, 0, 0, 0)
     be = b'\x00\x00\x00\x00' + body
     assert header_double(be) is None
-    assert make_decoder('force', WRENCH_STAMPED)(be) == (1_000_000_002, 123.5)
+    assert make_decoder(Signal.FORCE, WRENCH_STAMPED)(be) == (1_000_000_002, 123.5)
 
 
 def test_type_name_spellings():
@@ -139,9 +140,26 @@ def test_type_name_spellings():
         assert type_matches(name, (JOINT_STATE, TWIST_STAMPED))
     assert not type_matches('geometry_msgs/TwistStamped', (JOINT_STATE,))
     # a wheel decoder accepts the ROS 1 spelling
-    assert make_decoder('wheel', 'sensor_msgs/JointState').msgtype == JOINT_STATE
+    assert make_decoder(Signal.WHEEL, 'sensor_msgs/JointState').msgtype == JOINT_STATE
     with pytest.raises(SignalError, match='accepted'):
-        make_decoder('force', TWIST_STAMPED)
+        make_decoder(Signal.FORCE, TWIST_STAMPED)
+
+
+def test_the_signals_layer_speaks_the_one_vocabulary():
+    """SIGNAL_TYPES and make_decoder are keyed by the Signal enum (issue 22): the message
+    types of every signal but TORQUE (which rides on the wheel's JointState), the error text
+    by the signal's name, and a bare string refused rather than guessed."""
+    from tire_traction.signals import NAV_SAT_FIX, SIGNAL_TYPES, TWIST_WITH_COVARIANCE_STAMPED
+    assert SIGNAL_TYPES == {Signal.WHEEL: (JOINT_STATE, TWIST_STAMPED),
+                            Signal.GROUND: (TWIST_STAMPED, ODOMETRY,
+                                            TWIST_WITH_COVARIANCE_STAMPED),
+                            Signal.FORCE: (WRENCH_STAMPED,),
+                            Signal.POSITION: (NAV_SAT_FIX,)}
+    with pytest.raises(SignalError, match=r'^force cannot come from .*TwistStamped'):
+        make_decoder(Signal.FORCE, TWIST_STAMPED)
+    for wrong in ('ground', 1, Signal.TORQUE):
+        with pytest.raises(SignalError, match='takes Signal.GROUND or Signal.FORCE'):
+            make_decoder(wrong, TWIST_STAMPED)
 
 
 def test_joint_selection_and_reasons(store):
@@ -149,34 +167,34 @@ def test_joint_selection_and_reasons(store):
     buf = _rb_joint_state(store, t, ('rear_left_wheel_joint', 'rear_right_wheel_joint'),
                           (2.0, 2.01))
     with pytest.raises(SignalError) as e:
-        make_decoder('wheel', JOINT_STATE, ('rear_left_wheel',))(buf)
+        make_decoder(Signal.WHEEL, JOINT_STATE, ('rear_left_wheel',))(buf)
     assert "'rear_left_wheel'" in str(e.value) and 'rear_left_wheel_joint' in str(e.value)
-    r = make_decoder('wheel', JOINT_STATE, ('rear_right_wheel_joint',))(buf)
+    r = make_decoder(Signal.WHEEL, JOINT_STATE, ('rear_right_wheel_joint',))(buf)
     assert r.velocity == (2.01,) and r.effort is None
     # fewer velocities than names
     short = _rb_joint_state(store, t, ('a', 'b'), (2.0,))
     with pytest.raises(SignalError, match='^JointState has 1 velocity for 2 joints$'):
-        make_decoder('wheel', JOINT_STATE, ('b',))(short)
+        make_decoder(Signal.WHEEL, JOINT_STATE, ('b',))(short)
     with pytest.raises(SignalError, match='^JointState has 1 velocity for 2 joints$'):
-        make_decoder('wheel', JOINT_STATE, ('a', 'b'))(short)
+        make_decoder(Signal.WHEEL, JOINT_STATE, ('a', 'b'))(short)
     none = _rb_joint_state(store, t, ('a', 'b'), ())
     with pytest.raises(SignalError, match='^JointState has 0 velocities for 2 joints$'):
-        make_decoder('wheel', JOINT_STATE)(none)
+        make_decoder(Signal.WHEEL, JOINT_STATE)(none)
 
 
 def test_wheel_groups_mean_agreement_and_power(store):
     t = 10**9
     both = _rb_joint_state(store, t, ('l', 'r'), (2.0, 2.01), (100.0, 200.0))
-    r = make_decoder('wheel', JOINT_STATE)(both)
+    r = make_decoder(Signal.WHEEL, JOINT_STATE)(both)
     (w, p), = WheelGroups(rolling_radius=R).split(r)         # no joint selected: they agree
     assert w == pytest.approx(2.005) and p == pytest.approx(100 * 2.0 + 200 * 2.01)
-    apart = make_decoder('wheel', JOINT_STATE)(
+    apart = make_decoder(Signal.WHEEL, JOINT_STATE)(
         _rb_joint_state(store, t, ('front_l', 'rear_l'), (2.0, 2.5)))
     with pytest.raises(SignalError) as e:
         WheelGroups(rolling_radius=R).split(apart)
     assert 'front_l' in str(e.value) and 'rear_l' in str(e.value) and 'wheel_joint' in str(e.value)
     g = WheelGroups((('rear_l',), ('front_l',)), rolling_radius=R)
-    r = make_decoder('wheel', JOINT_STATE, g.joints)(
+    r = make_decoder(Signal.WHEEL, JOINT_STATE, g.joints)(
         _rb_joint_state(store, t, ('front_l', 'rear_l'), (2.0, 2.5)))
     (wr, pr), (wf, pf) = g.split(r)
     assert (wr, wf) == (2.5, 2.0) and math.isnan(pr) and math.isnan(pf)
@@ -192,7 +210,7 @@ def test_one_reader_over_a_stream_of_reordered_and_renamed_joints(store):
     pool = ['rear_left', 'rear_rite', 'front_lft', 'frontrght']      # all 9 bytes
     t = 1_700_000_000_000_000_000
     for joints in [('rear_left',), ('rear_rite', 'rear_left'), ()]:
-        dec = make_decoder('wheel', JOINT_STATE, joints)
+        dec = make_decoder(Signal.WHEEL, JOINT_STATE, joints)
         rd = JointStateReader(joints)
         fast = 0
         for i in range(200):
@@ -264,7 +282,7 @@ def test_decoders_equal_rclpy_deserialize_message():
         return m
 
     fast = 0
-    shared = make_decoder('wheel', JOINT_STATE, ('rear',))   # one decoder: cache hits/misses
+    shared = make_decoder(Signal.WHEEL, JOINT_STATE, ('rear',))   # one decoder: cache hits/misses
     for _ in range(500):
         js = stamp(JointState())
         names = [_rand_name(rng) for _ in range(rng.randrange(0, 5))]
@@ -280,7 +298,7 @@ def test_decoders_equal_rclpy_deserialize_message():
         choices = [(), (rng.choice(names),) if names else ('x',), ('not_there',),
                    tuple(names[:2])]
         for joints in choices:
-            dec = make_decoder('wheel', JOINT_STATE, joints)
+            dec = make_decoder(Signal.WHEEL, JOINT_STATE, joints)
             exp = _expected_js(back, joints)
             for _ in range(2):                        # second call: cached name index
                 if exp is SignalError:
@@ -308,15 +326,15 @@ def test_decoders_equal_rclpy_deserialize_message():
         tw.twist.linear.x, tw.twist.angular.z = val(), val()
         raw = serialize_message(tw)
         ref = deserialize_message(raw, TwistStamped)
-        got = make_decoder('ground', TWIST_STAMPED)(raw)
+        got = make_decoder(Signal.GROUND, TWIST_STAMPED)(raw)
         assert got[0] == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
         assert _same(got[1], ref.twist.linear.x)
-        w = make_decoder('wheel', TWIST_STAMPED)(raw)
+        w = make_decoder(Signal.WHEEL, TWIST_STAMPED)(raw)
         assert w.linear and _same(w.velocity[0], ref.twist.linear.x) and w.effort is None
         wr = stamp(WrenchStamped())
         wr.wrench.force.x, wr.wrench.torque.z = val(), val()
         raw = serialize_message(wr)
-        assert _same(make_decoder('force', WRENCH_STAMPED)(raw)[1],
+        assert _same(make_decoder(Signal.FORCE, WRENCH_STAMPED)(raw)[1],
                      deserialize_message(raw, WrenchStamped).wrench.force.x)
         od = stamp(Odometry())
         od.child_frame_id = _rand_name(rng)
@@ -324,7 +342,7 @@ def test_decoders_equal_rclpy_deserialize_message():
         od.twist.twist.linear.x = val()
         od.twist.covariance = [val() for _ in range(36)]
         raw = serialize_message(od)
-        assert _same(make_decoder('ground', ODOMETRY)(raw)[1],
+        assert _same(make_decoder(Signal.GROUND, ODOMETRY)(raw)[1],
                      deserialize_message(raw, Odometry).twist.twist.linear.x)
         assert _same(odometry_speed(raw)[1], od.twist.twist.linear.x)
         assert odometry_speed(raw)[0] == od.header.stamp.sec * 10**9 + od.header.stamp.nanosec
@@ -339,7 +357,7 @@ def test_decoders_equal_rclpy_deserialize_message():
             ref = None
         for joints in ((), ('rear',)):
             try:
-                got_js = make_decoder('wheel', JOINT_STATE, joints)(cut)
+                got_js = make_decoder(Signal.WHEEL, JOINT_STATE, joints)(cut)
             except SignalError:
                 continue
             assert ref is not None, (len(cut), len(full))
@@ -347,9 +365,9 @@ def test_decoders_equal_rclpy_deserialize_message():
             assert want is not SignalError and got_js.stamp_ns == want[0]
             assert _same_seq(got_js.velocity, want[2]) and _same_seq(got_js.effort, want[3])
         # truncated: the fields deserialize_message gives, or a SignalError
-        for typ, sig, mt, m in ((TwistStamped, 'ground', TWIST_STAMPED, tw),
-                                (WrenchStamped, 'force', WRENCH_STAMPED, wr),
-                                (Odometry, 'ground', ODOMETRY, od)):
+        for typ, sig, mt, m in ((TwistStamped, Signal.GROUND, TWIST_STAMPED, tw),
+                                (WrenchStamped, Signal.FORCE, WRENCH_STAMPED, wr),
+                                (Odometry, Signal.GROUND, ODOMETRY, od)):
             full = serialize_message(m)
             cut = full[:rng.randrange(0, len(full))]
             try:
@@ -377,7 +395,7 @@ def test_non_ascii_joint_names_fall_back_to_the_library():
     m.velocity = [9.0, 2.0]
     raw = serialize_message(m)
     assert JointStateReader(('rear',))(raw) is None          # not the fast path
-    assert make_decoder('wheel', JOINT_STATE, ('rear',))(raw).velocity == (2.0,)
+    assert make_decoder(Signal.WHEEL, JOINT_STATE, ('rear',))(raw).velocity == (2.0,)
 
 
 @pytest.mark.parametrize('frame', ['', 'b', 'base_link', 'a_frame_of_seventeen'])
@@ -411,23 +429,23 @@ def test_wheel_groups_and_readings_by_hand(store):
     several are given; a reading is angular unless said otherwise."""
     from tire_traction.signals import WheelReading
     t = 1_700_000_000_123_456_789
-    w = make_decoder('wheel', TWIST_STAMPED)(_rb_twist(store, t, 1.58, 'radar'))
+    w = make_decoder(Signal.WHEEL, TWIST_STAMPED)(_rb_twist(store, t, 1.58, 'radar'))
     assert (w.stamp_ns, w.names, w.velocity, w.effort, w.linear) == (t, (), (1.58,), None,
                                                                      True)
     (om, pw), = WheelGroups(rolling_radius=0.5).split(w)
     assert om == 1.58 / 0.5 and math.isnan(pw)
-    one = make_decoder('wheel', JOINT_STATE, ('r',))(
+    one = make_decoder(Signal.WHEEL, JOINT_STATE, ('r',))(
         _rb_joint_state(store, t, ('l', 'r'), (2.0, 2.5), (300.0, 400.0)))
     assert WheelGroups((('r',),), rolling_radius=R).split(one) == ((2.5, 400.0 * 2.5),)
     assert WheelReading(t, ('a',), (2.0,), (10.0,)).linear is False
     assert WheelGroups(rolling_radius=R).split(
         WheelReading(t, ('a',), (2.0,), (10.0,))) == ((2.0, 20.0),)
     # exactly 1 % apart (100 - 99 == 0.01 * 100 in floats): they agree; a bit more: refused
-    edge = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
+    edge = make_decoder(Signal.WHEEL, JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
                                                               (99.0, 100.0)))
     (om, pw), = WheelGroups(rolling_radius=R).split(edge)
     assert om == 99.5 and math.isnan(pw)
-    apart = make_decoder('wheel', JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
+    apart = make_decoder(Signal.WHEEL, JOINT_STATE)(_rb_joint_state(store, t, ('l', 'r'),
                                                                (98.99, 100.0)))
     with pytest.raises(SignalError, match='differ by more than 1%'):
         WheelGroups(rolling_radius=R).split(apart)
@@ -442,18 +460,18 @@ def test_library_path_joint_state_reasons(store):
     t = 5 * 10**9 + 7
     buf = _rb_joint_state(store, t, ('höger', 'vänster'), (2.0, 2.5), (30.0, 40.0))
     assert JointStateReader(('vänster',))(buf) is None                  # declined
-    r = make_decoder('wheel', JOINT_STATE, ('vänster', 'höger'))(buf)
+    r = make_decoder(Signal.WHEEL, JOINT_STATE, ('vänster', 'höger'))(buf)
     assert (r.stamp_ns, r.names, r.velocity, r.effort) == (t, ('vänster', 'höger'),
                                                            (2.5, 2.0), (40.0, 30.0))
-    r = make_decoder('wheel', JOINT_STATE)(buf)                          # every joint
+    r = make_decoder(Signal.WHEEL, JOINT_STATE)(buf)                          # every joint
     assert (r.names, r.velocity, r.effort) == (('höger', 'vänster'), (2.0, 2.5), (30.0, 40.0))
     with pytest.raises(SignalError) as e:
-        make_decoder('wheel', JOINT_STATE, ('x', 'y'))(buf)
+        make_decoder(Signal.WHEEL, JOINT_STATE, ('x', 'y'))(buf)
     assert str(e.value).startswith("joints 'x', 'y' not in the JointState (its joints: "
                                    "höger, vänster)")
     with pytest.raises(SignalError) as e:
-        make_decoder('wheel', JOINT_STATE, ('x', 'höger'))(buf)
+        make_decoder(Signal.WHEEL, JOINT_STATE, ('x', 'höger'))(buf)
     assert str(e.value).startswith("joint 'x' not in the JointState")
     empty = _rb_joint_state(store, t, (), ())
     with pytest.raises(SignalError, match='JointState with no joint'):
-        make_decoder('wheel', JOINT_STATE)(empty)
+        make_decoder(Signal.WHEEL, JOINT_STATE)(empty)

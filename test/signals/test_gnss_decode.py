@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from tire_traction.errors import SignalError
-from tire_traction.signals import NAV_SAT_FIX, TWIST_WITH_COVARIANCE_STAMPED, make_decoder
+from tire_traction.signals import (NAV_SAT_FIX, TWIST_WITH_COVARIANCE_STAMPED, Signal,
+                                   make_decoder)
 from tire_traction.signals.cdr import header_horizontal_speed, nav_sat_fix
 from tire_traction.signals.decode import Fix, FixDecoder, ScalarDecoder
 
@@ -113,7 +114,7 @@ def test_receiver_messages_by_hand(store):
     want = Fix(1_700_000_000_250_000_000, 2, 52.2297, 21.0122, 110.5,
                (0.0004, 0.0, 0.0, 0.0, 0.0004, 0.0, 0.0, 0.0, 0.0025), 2)
     assert FixDecoder()(raw) == want
-    assert make_decoder('position', NAV_SAT_FIX)(raw) == want
+    assert make_decoder(Signal.POSITION, NAV_SAT_FIX)(raw) == want
     assert nav_sat_fix(raw) == tuple(want)
     # no fix (status -1), covariance unknown
     raw = _ser(store, _fix_msg(store, 7, 999_999_999, 'gps', -1, 1, 0.0, 0.0, 0.0,
@@ -124,7 +125,8 @@ def test_receiver_messages_by_hand(store):
                                    [0.01 * k for k in range(36)]),
                    TWIST_WITH_COVARIANCE_STAMPED)
         assert header_horizontal_speed(raw) == (3_000_000_005, 5.0)
-        assert ScalarDecoder('ground', TWIST_WITH_COVARIANCE_STAMPED)(raw) == (3_000_000_005, 5.0)
+        assert ScalarDecoder(Signal.GROUND, TWIST_WITH_COVARIANCE_STAMPED)(raw) == \
+            (3_000_000_005, 5.0)
         # west and south: a speed, not a velocity
         raw = _ser(store, _vel_msg(store, 3, 5, frame, (-0.6, -0.8, 0.0), (0.0, 0.0, 0.0),
                                    [0.0] * 36), TWIST_WITH_COVARIANCE_STAMPED)
@@ -136,8 +138,8 @@ def test_fast_paths_equal_rosbags_and_never_decline(store):
     horizontal speed = hypot(x, y) of ``twist.twist.linear``) and never decline plain
     little-endian CDR; the decoders give the same."""
     rng = random.Random(20261218)
-    fix_dec = make_decoder('position', NAV_SAT_FIX)
-    vel_dec = make_decoder('ground', TWIST_WITH_COVARIANCE_STAMPED)
+    fix_dec = make_decoder(Signal.POSITION, NAV_SAT_FIX)
+    vel_dec = make_decoder(Signal.GROUND, TWIST_WITH_COVARIANCE_STAMPED)
     for fix, vel in _random_messages(store, rng, 300):
         raw = _ser(store, fix, NAV_SAT_FIX)
         want = _fix_fields(store.deserialize_cdr(raw, NAV_SAT_FIX))
@@ -163,7 +165,7 @@ def test_cut_messages_are_declined_at_every_length(store):
     is read.  Frame ids of 0..8 characters (every alignment of the fields after them) and
     of 24 and 40."""
     rng = random.Random(7)
-    fix_dec, vel_dec = FixDecoder(), ScalarDecoder('ground', TWIST_WITH_COVARIANCE_STAMPED)
+    fix_dec, vel_dec = FixDecoder(), ScalarDecoder(Signal.GROUND, TWIST_WITH_COVARIANCE_STAMPED)
     msgs = _random_messages(store, rng, 41)
     for fix, vel in msgs[:9] + [msgs[24], msgs[40]]:
         for msg, msgtype, fast, dec in ((fix, NAV_SAT_FIX, nav_sat_fix, fix_dec),
@@ -190,7 +192,7 @@ def test_big_endian_and_other_encapsulations_take_the_library_path(store):
         lin = vel.twist.twist.linear
         be = _ser(store, vel, TWIST_WITH_COVARIANCE_STAMPED, little_endian=False)
         assert header_horizontal_speed(be) is None
-        got = ScalarDecoder('ground', TWIST_WITH_COVARIANCE_STAMPED)(be)
+        got = ScalarDecoder(Signal.GROUND, TWIST_WITH_COVARIANCE_STAMPED)(be)
         assert got[0] == want.stamp_ns and _same(got[1], math.hypot(lin.x, lin.y))
         for raw, fast in ((_ser(store, fix, NAV_SAT_FIX), nav_sat_fix),
                           (_ser(store, vel, TWIST_WITH_COVARIANCE_STAMPED),
@@ -240,4 +242,4 @@ def test_position_decoder_refuses_other_types():
             FixDecoder(t)
     assert FixDecoder('sensor_msgs/NavSatFix').msgtype == NAV_SAT_FIX
     with pytest.raises(SignalError, match='ground cannot come from'):
-        ScalarDecoder('ground', NAV_SAT_FIX)
+        ScalarDecoder(Signal.GROUND, NAV_SAT_FIX)

@@ -24,7 +24,7 @@ import numpy as np
 from ..bagio import BagError, EmptyBag, open_bag
 from ..config.node import DEFAULT_ROLLING_RADIUS_M
 from ..errors import SignalError
-from ..signals import SIGNAL_TYPES, WheelGroups, make_decoder, type_matches
+from ..signals import SIGNAL_TYPES, Signal, WheelGroups, make_decoder, type_matches
 from .segmentation import (FORCE, GROUND, TORQUE, WHEEL, SegmentationConfig,
                            StreamingSegmenter)
 
@@ -144,14 +144,14 @@ def read_into(sink, path, topics: RunTopics, rolling_radius_m: float = DEFAULT_R
                              rolling_radius=rolling_radius_m)
         power_groups = groups
     with open_bag(path) as bag:
-        wtype = bag.require(topics.wheel, SIGNAL_TYPES["wheel"], type_matches)
-        gtype = bag.require(topics.ground, SIGNAL_TYPES["ground"], type_matches)
-        bag.require(topics.force, SIGNAL_TYPES["force"], type_matches)
+        wtype = bag.require(topics.wheel, SIGNAL_TYPES[Signal.WHEEL], type_matches)
+        gtype = bag.require(topics.ground, SIGNAL_TYPES[Signal.GROUND], type_matches)
+        bag.require(topics.force, SIGNAL_TYPES[Signal.FORCE], type_matches)
         if len({topics.wheel, topics.ground, topics.force}) != 3:
             raise BagError("wheel, ground-speed and force topics must differ")
-        dec_w = make_decoder("wheel", wtype, groups.joints)
-        dec_g = make_decoder("ground", gtype)
-        dec_f = make_decoder("force", bag.topics[topics.force].msgtype)
+        dec_w = make_decoder(Signal.WHEEL, wtype, groups.joints)
+        dec_g = make_decoder(Signal.GROUND, gtype)
+        dec_f = make_decoder(Signal.FORCE, bag.topics[topics.force].msgtype)
         total = bag.message_count
         if total is not None and bag.topics:
             total = sum((bag.topics[t].count or 0) for t in (topics.wheel, topics.ground,
@@ -278,7 +278,6 @@ def read_run(path, topics: Optional[RunTopics] = None,
     sig = np.frombuffer(sink._sig, dtype=np.int8) if len(sink._sig) else np.zeros(0, np.int8)
     t = np.frombuffer(sink._t, dtype=np.int64) if len(sink._t) else np.zeros(0, np.int64)
     v = np.frombuffer(sink._v, dtype=np.float64) if len(sink._v) else np.zeros(0)
-    out = {k: (t[sig == c], v[sig == c]) for k, c in (("force", FORCE), ("ground", GROUND),
-                                                      ("wheel", WHEEL), ("torque", TORQUE))}
+    out = {c.name.lower(): (t[sig == c], v[sig == c]) for c in Signal.segmented()}
     out["info"] = info
     return out

@@ -680,7 +680,7 @@ class StreamingSegmenter:
                 f'no pass found: no stretch of at least {c.min_pass_s:g} s with drawbar force '
                 f'>= {c.force_threshold_n:g} N and ground speed >= {c.min_speed_m_s:g} m/s')
         warnings += self._pass_warnings
-        names = ('force', 'ground', 'wheel', 'torque')
+        names = tuple(s.name.lower() for s in Signal.segmented())
         st = {'received': dict(zip(names, self.received)),
               'dropped': dict(zip(names, self.dropped)),
               'duplicates': dict(zip(names, self.duplicates)),

@@ -209,8 +209,8 @@ class EstimatorCore:
         #: the vehicle mode (:class:`~.modes.VehicleMode`) of ``vehicle.kind``
         self.mode = mode_class(kind)(self.engine, self.outputs, self.counters, s,
                                      self.vehicle_params, self.input_types["wheel_speed"])
-        self._dec_g = make_decoder("ground", self.input_types["ground_speed"])
-        self._dec_f = make_decoder("force", self.input_types["drawbar_force"])
+        self._dec_g = make_decoder(Signal.GROUND, self.input_types["ground_speed"])
+        self._dec_f = make_decoder(Signal.FORCE, self.input_types["drawbar_force"])
         self._soil = None            # identify / advice (estimator.soil.SoilWiring), or None
         self._position = None        # GNSS position (estimator.position.PositionWiring)
         # model

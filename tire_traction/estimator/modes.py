@@ -64,7 +64,7 @@ class VehicleMode:
         self.counters = counters
         self.vehicle_params = dict(vehicle_params)
         self.groups = self.wheel_groups(settings, self.vehicle_params)
-        self._dec_w = make_decoder("wheel", wheel_type, self.groups.joints)
+        self._dec_w = make_decoder(Signal.WHEEL, wheel_type, self.groups.joints)
         self._inputs = engine.inputs
         self._force_at = engine.force_at
         self._predict: Optional[Callable] = None      # the prediction function in effect

@@ -25,6 +25,7 @@ from ..config import NODE_NAME, identify_settings, is_tractor
 from ..errors import ConfigurationError, ParameterError
 from ..signals import GROUND_SPEED_TYPES, POSITION_TYPES, SIGNAL_TYPES, type_matches
 from .core import INPUTS, EstimatorCore
+from .inputs import INPUT_SIGNALS
 from .session import Session, Topic, input_topics, resolve_name
 
 __all__ = ["EstimateResult", "estimate_bag", "output_topic", "Collected", "collect_bag"]
@@ -83,12 +84,11 @@ def _inputs(bag, namespace: str, p: Dict[str, Any]):
     sets ``p['ground_speed_type']`` / ``p['position_topic']`` to what the bag holds.
     BagError for a missing topic or a wrong type."""
     wanted = input_topics(p, lambda n: resolve_name(n, namespace))
-    signal_of = {"wheel_speed": "wheel", "ground_speed": "ground", "drawbar_force": "force"}
     inputs = {}
-    for key in INPUTS:
+    for key, signal in zip(INPUTS, INPUT_SIGNALS):
         t = wanted[key]
         inputs[key] = Topic(key, t.name,
-                            bag.require(t.name, SIGNAL_TYPES[signal_of[key]], type_matches))
+                            bag.require(t.name, SIGNAL_TYPES[signal], type_matches))
     # the node would be configured for the ground-speed message the bag holds
     for name, msgtype in GROUND_SPEED_TYPES.items():
         if type_matches(inputs["ground_speed"].msgtype, msgtype):

@@ -37,7 +37,7 @@ import math
 from typing import List, Optional
 
 from ..errors import SignalError
-from ..signals import NAV_SAT_FIX, make_decoder
+from ..signals import NAV_SAT_FIX, Signal, make_decoder
 from .outputs import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Status
 from .pairing import AFTER, NONE, WAIT, Series, value_at
 
@@ -59,7 +59,7 @@ class PositionWiring:
         # the core's own pairing rule; its engine's tolerances read per use (they are live)
         self._eng = core.engine
         self.topic = topic
-        self._dec = make_decoder("position", NAV_SAT_FIX)
+        self._dec = make_decoder(Signal.POSITION, NAV_SAT_FIX)
         self._series = Series(self)     # counts self.used (the fixes that served)
         self._meta = {}                # stamp -> (status, service, covariance type)
         self._pend: List[tuple] = []   # estimates waiting: (t, rx)

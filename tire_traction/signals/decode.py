@@ -1,5 +1,5 @@
-"""One decode path for the three signals, used by the node, replay, calibrate, play and
-estimate.
+"""One decode path for the four signals of :data:`~.types.SIGNAL_TYPES`, used by the node,
+replay, calibrate, play, estimate and map.
 
 Each decoder takes the CDR bytes of one message and returns the signal's fields; it tries
 the ``struct`` fast path (:mod:`tire_traction.signals.cdr`) and falls back to the well-kept
@@ -13,6 +13,7 @@ decoder                returns
 =====================  ====================================================================
 :class:`WheelDecoder`  :class:`WheelReading` ``(stamp_ns, names, velocity, effort, linear)``
 :class:`ScalarDecoder` ``(stamp_ns, value)``: ground speed [m/s] or drawbar force [N]
+:class:`FixDecoder`    :class:`Fix` (a GNSS position)
 =====================  ====================================================================
 
 A message that cannot be decoded, or lacks a selected joint, raises
@@ -34,6 +35,7 @@ from .cdr import (MISSING, JointStateReader, header_double, header_horizontal_sp
 from .types import (JOINT_STATE, NAV_SAT_FIX, ODOMETRY, POSITION_TYPES, SIGNAL_TYPES,
                     TWIST_STAMPED, TWIST_WITH_COVARIANCE_STAMPED, WRENCH_STAMPED,
                     normalize_type)
+from .vocabulary import Signal
 
 __all__ = ["WheelReading", "WheelDecoder", "ScalarDecoder", "WheelGroups", "make_decoder",
            "Fix", "FixDecoder",
@@ -63,6 +65,7 @@ class WheelReading(NamedTuple):
 
 
 _LIB_DECODERS: dict = {}
+_SCALAR = (Signal.GROUND, Signal.FORCE)
 
 
 def library_decoder(msgtype: str):
@@ -104,9 +107,9 @@ class WheelDecoder:
 
     def __init__(self, msgtype: str = JOINT_STATE, joints: Sequence[str] = ()):
         self.msgtype = normalize_type(msgtype)
-        if self.msgtype not in SIGNAL_TYPES["wheel"]:
+        if self.msgtype not in SIGNAL_TYPES[Signal.WHEEL]:
             raise SignalError(f"wheel speed cannot come from {msgtype} "
-                              f"(accepted: {', '.join(SIGNAL_TYPES['wheel'])})")
+                              f"(accepted: {', '.join(SIGNAL_TYPES[Signal.WHEEL])})")
         self.joints = tuple(joints)
         self.linear = self.msgtype == TWIST_STAMPED
         self._fast = JointStateReader(self.joints) if not self.linear else None
@@ -153,11 +156,14 @@ class ScalarDecoder:
     sqrt(x^2 + y^2) of ``twist.twist.linear`` [m/s], as GNSS drivers publish it in ENU) or
     drawbar force (WrenchStamped ``wrench.force.x`` [N]): ``(stamp_ns, value)``."""
 
-    def __init__(self, signal: str, msgtype: str):
+    def __init__(self, signal: Signal, msgtype: str):
         self.msgtype = normalize_type(msgtype)
-        if signal not in ("ground", "force") or self.msgtype not in SIGNAL_TYPES[signal]:
-            raise SignalError(f"{signal} cannot come from {msgtype} "
-                              f"(accepted: {', '.join(SIGNAL_TYPES.get(signal, ()))})")
+        if not isinstance(signal, Signal) or signal not in _SCALAR:
+            raise SignalError(f"ScalarDecoder takes Signal.GROUND or Signal.FORCE, "
+                              f"not {signal!r}")
+        if self.msgtype not in SIGNAL_TYPES[signal]:
+            raise SignalError(f"{signal.name.lower()} cannot come from {msgtype} "
+                              f"(accepted: {', '.join(SIGNAL_TYPES[signal])})")
         self.signal = signal
         self._fast = {ODOMETRY: odometry_speed, TWIST_WITH_COVARIANCE_STAMPED:
                       header_horizontal_speed}.get(self.msgtype, header_double)
@@ -217,12 +223,13 @@ class FixDecoder:
                    int(m.position_covariance_type))
 
 
-def make_decoder(signal: str, msgtype: str, joints: Sequence[str] = ()):
-    """The decoder of ``signal`` ('wheel', 'ground', 'force', 'position') for messages of
-    ``msgtype``."""
-    if signal == "wheel":
+def make_decoder(signal: Signal, msgtype: str, joints: Sequence[str] = ()):
+    """The decoder of ``signal`` (a :class:`Signal` with message types in
+    :data:`SIGNAL_TYPES`: ``WHEEL``, ``GROUND``, ``FORCE``, ``POSITION``) for messages of
+    ``msgtype``; ``joints`` selects the wheel's joints."""
+    if signal is Signal.WHEEL:
         return WheelDecoder(msgtype, joints)
-    if signal == "position":
+    if signal is Signal.POSITION:
         return FixDecoder(msgtype)
     return ScalarDecoder(signal, msgtype)
 
