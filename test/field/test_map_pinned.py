@@ -3,7 +3,8 @@
 Pillow: the file's bytes may differ, e.g. by its zlib level) and what the estimation core
 gave the map (``collect_bag``: every estimate's slip, prediction, measured pull and
 efficiency, every position, the passes) hash to what the code before the speed-up of issue
-23 (main at 5342c3a) computed, so a faster read or render cannot change what the map says.
+23 (main at 5342c3a) computed, so a faster read or render cannot change what the map says
+(the PNG's pixels were re-pinned once, when its layout moved to fixed margins).
 The bag's absolute path (it appears in the summary) is replaced by ``BAG`` before hashing,
 so the digests do not depend on where the tree lives.  Regenerate (only for an intended
 change of the map) with ``python test/field/test_map_pinned.py``."""
@@ -18,12 +19,14 @@ ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / 'bags' / 'field_zones'
 PARAMS = ROOT / 'config' / 'field_zones.yaml'
 
-#: computed with the code of main at 5342c3a (before the speed-up)
+#: computed with the code of main at 5342c3a (before the speed-up), but for the PNG
 PINNED = {
     'collect': 'd7a5c057c8ea333d45c95f577887733c187ec2e2e2ca49c2042150ead3d5ae17',
     'geojson': 'aec07eed493af75224d70d7236eb82a47f90af337641020f752e16fcc355b261',
     'mcap': '8a639fab5e18c2b7cc11b8bb95ca2c15208cafcfb19b134b454664c2db72f8c1',
-    'png_pixels': '539f38d3dedced0c58a0c9a28921508b6b48e3de5dc8cd061585b82ea896c08a',
+    # the PNG's layout changed on purpose (fixed margins instead of tight_layout, issue 23
+    # round 6); its pixels were re-pinned then, from a figure checked by eye
+    'png_pixels': '9c97bdadf585c067b4e5d0ab82fbbf0851cdaf1e355b31462bfaeedcf36f37ba',
 }
 
 

@@ -214,8 +214,8 @@ def _png(fmap, path: Path) -> None:
     if tracks:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
                   frameon=False)
-    fig.tight_layout()
-    # (tight_layout leaves a placeholder layout engine, for which savefig would draw the
-    # whole figure once more before drawing it for the file)
-    fig.set_layout_engine(None)
+    # fixed margins [in] for the labels, the title and the legend below (no layout engine:
+    # tight_layout measured every text once more, a fifth of the drawing time)
+    fig.subplots_adjust(left=0.85 / fig_w, right=1 - 0.8 / fig_w, top=1 - 0.42 / fig_h,
+                        bottom=(1.05 if tracks else 0.7) / fig_h)
     fig.savefig(path, dpi=110, format="png", pil_kwargs={"compress_level": 3})
