@@ -271,11 +271,13 @@ class WheelGroups:
                         f"than {AGREEMENT:.0%} ({listing}): say which joints are the driven "
                         f"wheel(s) (wheel_joint / --joint NAME[,NAME])")
             return (_group(vel, eff, range(len(vel))),)
-        return tuple(_group(vel, eff, ix) for ix in self._index)
+        index = self._index
+        if len(index) == 1:                     # one group (a single wheel): no generator
+            return (_group(vel, eff, index[0]),)
+        return tuple(_group(vel, eff, ix) for ix in index)
 
 
 def _group(vel, eff, ix) -> tuple:
-    ix = tuple(ix)
     if len(ix) == 1:
         i = ix[0]
         w = vel[i]
