@@ -417,16 +417,22 @@ def test_estimate_exits_2_with_the_reason_replay_gives(bags, tmp_path, capsys):
 
 @pytest.mark.parametrize('radius', ['0.0', '.nan', '-0.5'])
 def test_estimate_zero_or_nan_rolling_radius_exit_2(bags, tmp_path, capsys, radius):
-    from tire_traction.analysis.segmentation import SegmentationConfig
-    from tire_traction.errors import AnalysisError
+    """The node's refusal of the file (rolling_radius_m's range [0.001, 10] m, finite), with
+    the file and line; replay says the same of the same file (it said the segmentation's
+    reason, without the file, until every --params reader took the node's check)."""
+    from tire_traction.config import NODE_PARAMETERS
     p = tmp_path / 'r.yaml'
     p.write_text(f'/**:\n  ros__parameters:\n    rolling_radius_m: {radius}\n')
     out = tmp_path / 'est'
     assert estimate.main([str(bags / 'small'), '--params', str(p), '--out', str(out)]) == 2
     e = one_error(capsys, 'tire-traction estimate')
-    with pytest.raises(AnalysisError) as exc:        # the segmentation's (replay's) reason
-        SegmentationConfig(rolling_radius_m=float(radius.replace('.nan', 'nan'))).validate()
-    assert str(exc.value) in e
+    spec = NODE_PARAMETERS['rolling_radius_m']
+    shown = {'0.0': '0', '.nan': 'nan', '-0.5': '-0.5'}[radius]
+    assert f'parameter rolling_radius_m = {shown} ' in e, e
+    assert f'[{spec.min_value:g}, {spec.max_value:g}] m' in e and f'(params file {p} line 3)' in e
+    assert replay.main([str(bags / 'small'), '--params', str(p), '--quiet']) == 2
+    r = one_error(capsys, 'tire-traction replay')
+    assert r.split('error: ', 1)[1] == e.split('error: ', 1)[1]
     assert not out.exists()
 
 

@@ -14,58 +14,11 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 
 from helpers.bags import run_bag  # noqa: E402
+from helpers.params_cases import CASES  # noqa: E402
 from tire_traction.cli import estimate  # noqa: E402
 from tire_traction.errors import ConfigurationError  # noqa: E402
 from tire_traction.estimator.main import where_set  # noqa: E402
 from tire_traction.estimator.node import TractionEstimator  # noqa: E402
-
-#: (case, the lines under ros__parameters, the parameter refused or None: accepted)
-CASES = [
-    ('a model value', ['soil.k: 60.0'], None),
-    ('an integer for a double', ['soil.k: 60', 'sync_tolerance_s: 0'], None),
-    ('node values', ['rolling_radius_m: 0.8', 'smoothing_window: 3', "frame_id: 'base'",
-                     'qos_reliability: reliable'], None),
-    ('identify names as one string', ['identify.parameters: soil.cohesion_kpa'], None),
-    ('identify names as a list', ['identify.parameters: [soil.cohesion_kpa, soil.n]'], None),
-    ('axle joints as a list', ['axle.rear.joints: [rear_left, rear_right]'], None),
-    ('use_sim_time', ['use_sim_time: false'], None),
-    ('YAML 1.1 booleans', ['log_enabled: yes', 'advice.enabled: off'], None),
-    ('an empty list', ['identify.parameters: []'], None),
-    ('an empty joint list', ['axle.front.joints: []'], None),
-    ('digits with underscores', ['soil.k: 1_000'], 'soil.k'),
-    ('sexagesimal', ['smoothing_window: 1:30'], 'smoothing_window'),
-    ('an empty string', ["frame_id: ''", "position_topic: ''"], None),
-    ('an exponent without a point', ['soil.k: 1e3'], None),
-    ('nested keys', ['soil:', '  k: 50.0', 'vehicle:', '  wheelbase_m: 2.5'], None),
-    ('smoothing window 0', ['smoothing_window: 0'], 'smoothing_window'),
-    ('negative sync tolerance', ['sync_tolerance_s: -1.0'], 'sync_tolerance_s'),
-    ('negative integer sync tolerance', ['sync_tolerance_s: -1'], 'sync_tolerance_s'),
-    ('axle joints as a string', ['axle.rear.joints: rear_left'], 'axle.rear.joints'),
-    ('a float for an integer', ['smoothing_window: 2.0'], 'smoothing_window'),
-    ('a float for the wheel count', ['axle.front.wheels: 2.0'], 'axle.front.wheels'),
-    ('zero QoS depth', ['qos_depth: 0'], 'qos_depth'),
-    ('a node choice', ['wheel_speed_type: bogus'], 'wheel_speed_type'),
-    ('a model choice', ['model.kind: bogus'], 'model.kind'),
-    ('an exclusive bound', ['soil.k: 0.0'], 'soil.k'),
-    ('NaN', ['soil.k: .nan'], 'soil.k'),
-    ('infinity', ['stale_timeout_s: .inf'], 'stale_timeout_s'),
-    ('a string for a double', ['soil.k: abc'], 'soil.k'),
-    ('below the node range', ['rolling_radius_m: 0.0005'], 'rolling_radius_m'),
-    ('an integer for a string', ['frame_id: 5'], 'frame_id'),
-    ('an integer for a bool', ['advice.enabled: 1'], 'advice.enabled'),
-    ('use_sim_time not a bool', ['use_sim_time: maybe'], 'use_sim_time'),
-    ('a combination', ['tyre.deflection_m: 0.4'], 'tyre.deflection_m'),
-    ('identify an unknown name', ['identify.parameters: [soil.cohesion]'],
-     'identify.parameters'),
-    ('identify out of range', ['identify.window_s: 10.0'], 'identify.window_s'),
-    ('an unknown name', ['soil.bogus: 1.0'], 'soil.bogus'),
-    ('tractor, rear not driven', ['vehicle.kind: tractor', 'axle.rear.driven: false',
-                                  'axle.rear.joints: [a, b]'], 'axle.rear.driven'),
-    ('tractor without rear joints', ['vehicle.kind: tractor'], 'axle.rear.joints'),
-    ('a joint on both axles', ['axle.front.joints: [a]', 'axle.rear.joints: [a, b]'],
-     'axle.front.joints'),
-]
-
 
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory):

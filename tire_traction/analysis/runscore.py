@@ -84,11 +84,13 @@ def load_node_params(path=None, overrides=None) -> dict:
 
 def node_value(opts, name: str):
     """The node parameter ``name`` as the node reads it from ``opts.params`` (a node params
-    file; none: the node's default)."""
+    file, checked as the node checks it: ParameterError naming the parameter, file and line;
+    none: the node's default)."""
     from ..config import NODE_NAME, NODE_PARAMETERS, load_params_file
-    from ..config.params_file import NODE_FILE_NAMES
+    from ..config.params_file import NODE_FILE_NAMES, node_parameters_from_file
     path = getattr(opts, 'params', None)
     if path:
+        node_parameters_from_file(path)         # the node's check of the whole file
         found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
         if name in found:
             return found[name]

@@ -109,28 +109,33 @@ def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
         raise ParameterError(f"{exc}{where}", exc.name) from None
 
 
+def _checked(path: str | Path) -> dict[str, Any]:
+    """Every value a params file sets, as written (the readers below keep their types), once
+    the whole file passed the node's check (:func:`node_parameters_from_file`)."""
+    node_parameters_from_file(path)
+    return load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+
+
 def model_parameters_from_file(path: str | Path) -> dict[str, Any]:
     """The model parameters a params file sets -- the file may be the node's own
     (``config/u650_sandy_loam.yaml``): its node-only names (topics, ``log_dir``,
     ``use_sim_time``, ...) and the vehicle parameters (``vehicle.*``, ``axle.*``:
     :func:`vehicle_parameters_from_file`) are accepted and left out, any other name is an
-    error naming it and its line.  Used by ``tire-traction model|replay|calibrate
-    --params``."""
-    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
-    return {k: v for k, v in found.items() if k in PARAMETERS}
+    error naming it and its line.  The whole file is checked as the node checks it
+    (:func:`node_parameters_from_file`), so a file the node refuses is refused here too.
+    Used by ``tire-traction model|replay|calibrate --params``."""
+    return {k: v for k, v in _checked(path).items() if k in PARAMETERS}
 
 
 def vehicle_parameters_from_file(path: str | Path) -> dict[str, Any]:
     """The vehicle parameters (``vehicle.*``, ``axle.*``; :mod:`.vehicle`) a params file
-    sets, not validated (pass them to ``validate_vehicle``); the file is checked as by
-    :func:`model_parameters_from_file`."""
-    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
-    return {k: v for k, v in found.items() if k in VEHICLE_PARAMETERS}
+    sets, as written, once the file passed the node's check (pass them to
+    ``validate_vehicle``); the file is checked as by :func:`model_parameters_from_file`."""
+    return {k: v for k, v in _checked(path).items() if k in VEHICLE_PARAMETERS}
 
 
 def identify_parameters_from_file(path: str | Path) -> dict[str, Any]:
-    """The ``identify.*`` / ``advice.*`` values (:mod:`.identify`) a params file sets, not
-    validated (pass them to ``identify_settings``); the file is checked as by
-    :func:`model_parameters_from_file`."""
-    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
-    return {k: v for k, v in found.items() if k in IDENTIFY_PARAMETERS}
+    """The ``identify.*`` / ``advice.*`` values (:mod:`.identify`) a params file sets, as
+    written, once the file passed the node's check (pass them to ``identify_settings``);
+    the file is checked as by :func:`model_parameters_from_file`."""
+    return {k: v for k, v in _checked(path).items() if k in IDENTIFY_PARAMETERS}
