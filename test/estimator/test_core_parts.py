@@ -246,3 +246,37 @@ def test_the_prediction_selector_switches_the_predictions_by_stamp():
     run.feed([(k, d, rx + 5 * S) for k, d, rx, *_ in events(t0=105 * S, seconds=1.0)])
     slip = {o[0]: o[2] for o in run.out['slip']}
     assert len(pred) > n and all(f == m1.predict_one(slip[t])[0] for t, _, f in pred[n:])
+
+
+def _measured_run(force_n, effort_nm, force_late):
+    """Wheel (omega 2 rad/s, axle torque ``effort_nm``) at 100 Hz and force ``force_n`` at
+    100 Hz over 0.1 s around one ground-speed sample (1.5 m/s at +50 ms, received 1 ms
+    later); the force messages received at once, after the ground sample, when
+    ``force_late`` (the output then waits in the core's force queue)."""
+    t0 = 100 * S
+    evs = [('g', cdr.twist(t0 + 50_000_000, 1.5), t0 + 51_000_000)]
+    for k in range(11):
+        t = t0 + k * 10_000_000
+        evs.append(('w', cdr.joint_state(t, 2.0, effort=effort_nm), t + 1_000_000))
+        evs.append(('f', cdr.wrench(t, force_n), t0 + 300_000_000 + k if force_late
+                    else t + 1_000_000))
+    evs.sort(key=lambda e: e[2])
+    return Run().feed(evs).out
+
+
+def test_measured_outputs_keep_the_pairs_receipt_and_the_efficiency_rule():
+    """F v / P by hand; the receipt of a measured output is its pair's (the ground sample's,
+    received at +51 ms) also when it waited for the force; a positive power below 1 W still
+    gives an efficiency; an F v / P that overflows to inf gives none (mutants of modes.py
+    the core tests left alive: the receipt taken from the power, ``power > 1.0``, ``and`` ->
+    ``or``)."""
+    t_g, rx_g = 100 * S + 50_000_000, 100 * S + 51_000_000
+    for late in (False, True):
+        out = _measured_run(3000.0, 100.0, late)
+        assert out['measured_net_traction'] == [(t_g, rx_g, 3000.0)], late
+        assert out['measured_efficiency'] == [(t_g, rx_g, 3000.0 * 1.5 / (100.0 * 2.0))], late
+    tiny = _measured_run(3000.0, 0.25, True)              # P = 0.5 W
+    assert tiny['measured_efficiency'] == [(t_g, rx_g, 3000.0 * 1.5 / 0.5)]
+    huge = _measured_run(1.5e308, 100.0, False)           # F v = 2.25e308: inf
+    assert huge["measured_net_traction"] == [(t_g, rx_g, 1.5e308)]
+    assert huge['measured_efficiency'] == []
