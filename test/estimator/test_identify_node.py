@@ -1,9 +1,14 @@
-"""The live node with ``identify.enabled``, fed the bundled run (81 494 messages, ~11 min)
-over DDS by a plain rclpy process (test/helpers/bag_publisher.py: the recorded bytes at
-8000 msg/s, reliable, depth 5000 on both sides): it ends with the estimate of ``calibrate
---online`` on the same bag, to the float, and every ``~/soil_estimate`` and
-``~/optimal_slip`` it logged is the one ``tire-traction estimate`` writes offline (same
-stamps, same values), as are its /diagnostics statuses' words."""
+"""The live node with ``identify.enabled``, fed the bundled run's first four passes over DDS
+by a plain rclpy process (test/helpers/bag_publisher.py: the recorded bytes at 8000 msg/s,
+reliable, depth 5000 on both sides): it ends with the estimate of ``calibrate --online`` on
+the same bag, to the float, and every ``~/soil_estimate`` and ``~/optimal_slip`` it logged
+is the one ``tire-traction estimate`` writes offline (same stamps, same values), as are its
+/diagnostics statuses' words.
+
+The bag is the bundled run's first 285 s (34 203 messages, rewritten by the rosbags Writer):
+it ends 10 s after the fourth pass, before that pass's release stamp, as the whole run ends
+before its ninth's, so the stop closes the last pass here too.  (The whole run, 81 494
+messages, took ~24 s of CPU for the same property.)"""
 import json
 import math
 import signal
@@ -15,6 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from helpers import variants as V
 from helpers.logs import log_counts
 
 pytest.importorskip('rclpy')
@@ -22,12 +28,11 @@ from tire_traction.analysis.identification import joint_state_fields, run_online
 from tire_traction.bagio import BagReader
 from tire_traction.cli import estimate
 from tire_traction.config import defaults
-from tire_traction.resources import bag_path
 
 HELPERS = Path(__file__).resolve().parents[1] / 'helpers'
 NS = '/tire_traction_estimator/'
 INPUTS = ('/wheel_speed', '/ground_speed', '/drawbar_force')
-BAG = bag_path('plowing_u650')
+SECONDS = 285.0          # [s] of the bundled run: its first four passes
 FEATURES = {'identify.enabled': True, 'advice.enabled': True}
 
 
@@ -66,6 +71,8 @@ def _nan(v):
 
 
 def test_the_node_over_dds_ends_with_the_estimate_of_calibrate_online(ros_env, tmp_path):
+    short = V.bundled_run(SECONDS)
+    bag = V.rosbags_dir()(short, tmp_path / 'short')
     logs = tmp_path / 'logs'
     args = [f'{k}:={str(v).lower()}' for k, v in FEATURES.items()]
     node = subprocess.Popen(
@@ -74,13 +81,13 @@ def test_the_node_over_dds_ends_with_the_estimate_of_calibrate_online(ros_env, t
          *[x for a in args for x in ('-p', a)]],
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        pub = subprocess.run([sys.executable, str(HELPERS / 'bag_publisher.py'), str(BAG),
+        pub = subprocess.run([sys.executable, str(HELPERS / 'bag_publisher.py'), str(bag),
                               '8000', '--follow', NS + 'slip'],
                              env=ros_env, capture_output=True, text=True,
                              timeout=120)
         assert pub.returncode == 0, pub.stderr
         sent = json.loads(pub.stdout)
-        assert sum(sent.values()) == 81494
+        assert sum(sent.values()) == len(short.messages) == 34203
         end = time.monotonic() + 30
         while time.monotonic() < end:        # metadata.yaml is rewritten every second
             run, counts = log_counts(logs)
@@ -95,24 +102,24 @@ def test_the_node_over_dds_ends_with_the_estimate_of_calibrate_online(ros_env, t
     run, _ = log_counts(logs)
     live, diag = _read(run)
     # the final estimate: calibrate --online's, to the float
-    ident, _ = run_online(BAG, defaults())
-    assert len(live['soil_estimate']) == len(ident.history) == 9
+    ident, _ = run_online(bag, defaults())
+    assert len(live['soil_estimate']) == len(ident.history) == 4
     assert live['soil_estimate'][-1][1] == _nan(joint_state_fields(ident.estimate))
     # every message of the two outputs: tire-traction estimate's (stamps, values)
     params = tmp_path / 'identify.yaml'
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': FEATURES}}))
     off = tmp_path / 'offline'
-    assert estimate.main([str(BAG), '--params', str(params), '--out', str(off),
+    assert estimate.main([str(bag), '--params', str(params), '--out', str(off),
                           '--quiet']) == 0
     offline, odiag = _read(off)
-    assert len(offline['optimal_slip']) > 600
+    assert len(offline['optimal_slip']) > 250            # one a second (285 s)
     for key in offline:
         assert sorted(live[key]) == sorted(offline[key]), key
     # /diagnostics (the last array of each, before the last pass is closed at the end)
     name = 'soil identification'
-    assert odiag[name] == (b'\x00', 'identified from 8 pass(es), not applied (identify.apply '
-                           'is false): soil.cohesion_kpa 18.23 [7.097, 29.37] kPa, '
-                           'soil.shear_modulus_m 0.0415 [0.02169, 0.06132] m')
+    assert odiag[name] == (b'\x00', 'identified from 3 pass(es), not applied (identify.apply '
+                           'is false): soil.cohesion_kpa 3.836 [0, 22.84] kPa, '
+                           'soil.shear_modulus_m 0.02029 [0.002, 0.04721] m')
     assert diag[name] == odiag[name]
     assert 'slip advice' in diag and 'slip advice' in odiag
 

@@ -96,7 +96,13 @@ def msgdef(msgtype: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def bundled_run(until_s: Optional[float] = None) -> Run:
-    """The bundled bag's messages (its first ``until_s`` seconds), read with mcap's reader."""
+    """The bundled bag's messages (its first ``until_s`` seconds), read with mcap's reader.
+
+    The bag is read once per process (~1 s): a prefix is cut from the whole run's messages."""
+    if until_s is not None:
+        whole = bundled_run()
+        end = whole.start_ns + int(until_s * S)
+        return Run(tuple(m for m in whole.messages if m.log_time_ns < end), dict(whole.schemas))
     from mcap.reader import make_reader
     f = next(BUNDLED.glob('*.mcap'))
     with open(f, 'rb') as fh:
@@ -104,9 +110,6 @@ def bundled_run(until_s: Optional[float] = None) -> Run:
         schemas = {sc.name: (sc.encoding, sc.data) for sc in r.get_summary().schemas.values()}
         msgs = [Msg(ch.topic, sc.name, m.log_time, m.data)
                 for sc, ch, m in r.iter_messages(log_time_order=True)]
-    if until_s is not None:
-        end = msgs[0].log_time_ns + int(until_s * S)
-        msgs = [m for m in msgs if m.log_time_ns < end]
     return Run(tuple(msgs), schemas)
 
 
