@@ -1,12 +1,14 @@
 """A bag recorded by the estimator node scores the same as the bag it was fed.
 
-The bundled plowing run (81 494 messages) is published message by message, as recorded (the
-raw CDR bytes), into a live in-process estimator; the node's own MCAP log is then scored by
-the replay tool and must give the same points and metrics as the original bag.  (`make run`
-does the same across processes, through the player and DDS discovery, at 10x real time.)
+The short run (test/helpers/variants.py: the bundled plowing run's first three passes, 212 s,
+25 441 messages, rewritten by the rosbags Writer; its points are the whole run's first three,
+test_variants.py) is published message by message, as recorded (the raw CDR bytes), into a
+live in-process estimator; the node's own MCAP log is then scored by the replay tool and
+must give the same points and metrics as the bag it was fed.  (The whole run, 81 494
+messages, took ~5 s of CPU for the same property; `make run` does the same across processes,
+through the player and DDS discovery, at 10x real time.)
 """
 import json
-from pathlib import Path
 
 import pytest
 from rclpy.parameter import Parameter
@@ -16,7 +18,8 @@ from tire_traction.cli import replay
 from tire_traction.bagio import open_bag
 from tire_traction.estimator.node import TractionEstimator
 
-BAG = Path(__file__).resolve().parents[2] / "bags" / "plowing_u650"
+from helpers import variants as V
+
 INPUTS = {"/wheel_speed": "wheel_speed", "/ground_speed": "ground_speed",
           "/drawbar_force": "drawbar_force"}
 BATCH = 400     # published before waiting for the node to catch up (QoS depth 5000)
@@ -29,13 +32,15 @@ def _scores(path, out):
 
 
 def test_node_log_scores_the_same_as_the_bag(ros, tmp_path):
+    short = V.short_run()
+    bag_dir = V.rosbags_dir()(short, tmp_path / "short")
     est = ros.add(TractionEstimator(context=ros.context, parameter_overrides=[
         Parameter("log_dir", value=str(tmp_path / "logs")),
         Parameter("qos_reliability", value="reliable"),
         Parameter("qos_depth", value=5000)]))
     node = ros.node("bag_source")
     pubs, sent = {}, {t: 0 for t in INPUTS}
-    with open_bag(BAG) as bag:
+    with open_bag(bag_dir) as bag:
         for topic in INPUTS:
             msgtype = bag.topics[topic].msgtype
             mod, _, name = msgtype.split("/")
@@ -54,15 +59,16 @@ def test_node_log_scores_the_same_as_the_bag(ros, tmp_path):
                 assert ros.spin_until(caught_up, 10.0), (sent, {t: est.core.input_stats(n).count
                                                                 for t, n in INPUTS.items()})
         assert ros.spin_until(caught_up, 10.0)
-    assert sum(sent.values()) == 81494
+    assert sum(sent.values()) == len(short.messages) == 25441
     ros.nodes.remove(est)
     est.destroy_node()                       # closes the MCAP log
     logs = list((tmp_path / "logs").iterdir())
     assert len(logs) == 1
     with open_bag(logs[0]) as log:
         assert {t: log.topics[t].count for t in INPUTS} == sent
-    bag_points, bag_metrics = _scores(BAG, tmp_path / "bag.json")
+    bag_points, bag_metrics = _scores(bag_dir, tmp_path / "bag.json")
     log_points, log_metrics = _scores(logs[0], tmp_path / "log.json")
     assert log_points == bag_points
     assert log_metrics == bag_metrics
-    assert bag_metrics["elliptic"]["mad_n"] == pytest.approx(307, abs=1)
+    assert len(bag_points) == 3
+    assert bag_metrics["elliptic"]["mad_n"] == pytest.approx(277.4, abs=0.1)
