@@ -9,11 +9,9 @@ is not in the measure: only the spacing of the arrivals is.  The bag's log times
 (a pause in the middle), so a player pacing by message count or by a fixed period fails too.
 DDS may deliver a few messages late (never early); the checks are robust to that.
 """
-import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +22,8 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from helpers.bags import T0, TW, write_bag
+from helpers.dds import play_env
 
-REPO = Path(__file__).resolve().parents[2]
 MS = 1_000_000
 LEAD_IN = 20
 # the measured part: 12 messages 30 ms apart, a 400 ms pause, 12 messages 40 ms apart
@@ -57,8 +55,7 @@ def _play(ros, tmp_path, rate, offsets):
                      reliability=ReliabilityPolicy.RELIABLE)
     node.create_subscription(TwistStamped, '/ground_speed',
                              lambda m: got.append((time.monotonic(), bytes(m))), qos, raw=True)
-    env = dict(os.environ)
-    env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
+    env = play_env()
     p = subprocess.Popen([sys.executable, '-m', 'tire_traction.cli', 'play', str(bag),
                           '--rate', str(rate), '--wait-subscribers', '1', '--quiet'],
                          env=env, cwd=tmp_path, stdin=subprocess.DEVNULL,
@@ -116,8 +113,7 @@ def test_rate_max_paces_by_the_message_cap_and_clock_follows_the_bag(ros, tmp_pa
     node.create_subscription(TwistStamped, '/ground_speed',
                              lambda m: got.append(time.monotonic()), qos, raw=True)
     node.create_subscription(Clock, '/clock', clocks.append, qos)
-    env = dict(os.environ)
-    env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
+    env = play_env()
     p = subprocess.Popen([sys.executable, '-m', 'tire_traction.cli', 'play', str(bag),
                           '--rate', 'max', '--max-msgs-per-s', '400', '--clock',
                           '--wait-subscribers', '1'],

@@ -2,12 +2,10 @@
 terminal send them to a real ``tire-traction play`` process -- while it publishes, and while
 it sleeps until the next message's time (``--rate 1e-9``: the second message is due in
 ~300 years) -- stop it within a bounded time with exit 0 and no traceback."""
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -17,9 +15,10 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 
 from tire_traction.bagio.writer import BagWriter
+
+from helpers.dds import play_env
 from tire_traction.playback.player import POLL_S
 
-REPO = Path(__file__).resolve().parents[2]
 #: what "bounded" means here: the player looks at the flag every POLL_S (0.05 s); the rest is
 #: destroying the node and shutting rclpy down on a shared, loaded 2-core machine
 STOP_WITHIN_S = 5.0
@@ -36,9 +35,7 @@ def _bag(tmp_path, n=50):
 
 
 def _env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
-    return env
+    return play_env()
 
 
 def _start(ros, tmp_path, prefix, *args, n=50):

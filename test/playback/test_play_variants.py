@@ -3,11 +3,9 @@ cannot publish is skipped and said, the rest is played, and only decodable CDR i
 
 Bags by independent writers (test/helpers/variants.py: the mcap Writer, sqlite3 by hand).
 """
-import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -17,16 +15,14 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from helpers import variants as V
+from helpers.dds import play_env
 
-REPO = Path(__file__).resolve().parents[2]
 CLASSES = {'/wheel_speed': JointState, '/ground_speed': TwistStamped,
            '/drawbar_force': WrenchStamped}
 
 
 def _env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
-    return env
+    return play_env()
 
 
 def _play(bag, *args, timeout=60):

@@ -1,9 +1,7 @@
 """tire_traction.play: a bag's messages on their topics, recorded timing, /clock, no loss."""
-import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -15,7 +13,8 @@ from rosgraph_msgs.msg import Clock
 
 from tire_traction.bagio.writer import BagWriter
 
-REPO = Path(__file__).resolve().parents[2]
+from helpers.dds import play_env
+
 
 
 def _bag(tmp_path, n=100, dt_ns=10_000_000):
@@ -39,9 +38,7 @@ def _bag(tmp_path, n=100, dt_ns=10_000_000):
 
 
 def _env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
-    return env
+    return play_env()
 
 
 def test_help_exits_zero():
