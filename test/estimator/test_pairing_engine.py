@@ -56,6 +56,28 @@ def test_value_at_interpolates_up_to_a_gap_of_exactly_the_span():
     assert value_at(g, 200 * MS, 10 * MS, span) == (NONE, 0)
 
 
+def test_value_at_across_a_wide_gap_takes_the_nearer_sample_within_the_tolerance():
+    tol, span = 10 * MS, 200 * MS
+    pts = ((0, 0.5), (100 * MS, 1.0), (400 * MS, 3.0), (500 * MS, 4.0))   # 100..400: wide
+
+    def at(t):
+        s = series(*pts)
+        v = value_at(s, t, tol, span)
+        return v, [i for i, u in enumerate(s.u) if u]
+    assert at(110 * MS) == ((1.0, 10 * MS), [1])           # exactly one tolerance after
+    assert at(390 * MS) == ((3.0, 10 * MS), [2])           # exactly one tolerance before
+    assert at(395 * MS) == ((3.0, 5 * MS), [2])
+    assert at(111 * MS) == ((NONE, 0), [])
+    assert at(389 * MS) == ((NONE, 0), [])
+    wide = ((100 * MS, 1.0), (100 * MS + 2 * tol + span, 3.0))
+    s = series(*wide)                                      # midway, both one tolerance
+    assert value_at(s, 100 * MS + tol + span // 2, tol + span // 2, span) == \
+        (1.0, tol + span // 2) and s.u == [True, False]   # a tie: the earlier sample
+    first = series((100 * MS, 1.0), (150 * MS, 2.0), (190 * MS, 9.0))
+    assert value_at(first, 90 * MS, tol, span) == (1.0, tol)   # before, exactly tol
+    assert first.u == [True, False, False]
+
+
 # ----------------------------------------------------------------------------- the engine
 class Rig:
     """A pairing engine with the ground speed as the reference, tolerance 50 ms, span
@@ -95,7 +117,7 @@ def test_newest_stamp_skips_future_stamped_samples():
 def test_future_boundary_and_pre_jump_boundary_are_inclusive_of_the_allowed_side():
     r = Rig()
     r.feed(Signal.FORCE, 5 * S + FUTURE_NS, 1.0, rx=5 * S)          # exactly 1 s ahead: ok
-    assert r.inp(Signal.FORCE).future == 0
+    assert r.inp(Signal.FORCE).future == 0 and r.eng.newest == 6 * S
     r.feed(Signal.FORCE, 7 * S + FUTURE_NS + 1, 1.0, rx=7 * S)      # 1 ns more: future
     assert r.inp(Signal.FORCE).future == 1
     r.eng.clock_jump(100 * S, 'test')
@@ -103,6 +125,12 @@ def test_future_boundary_and_pre_jump_boundary_are_inclusive_of_the_allowed_side
     assert r.inp(Signal.GROUND).pre_jump_dropped == 0
     r.feed(Signal.WHEEL, 100 * S + 5 * S + 1, (2.0, 0.0), rx=100 * S)   # beyond: old line
     assert r.inp(Signal.WHEEL).pre_jump_dropped == 1
+    assert r.eng.series[Signal.WHEEL].t == [] and r.eng.unpaired["reference"] == 1
+    # the ground speed is on the new time line now (its 105 s, 5 s ahead of its receipt,
+    # was kept as a future stamp): a later far stamp is one more future stamp, not dropped
+    assert r.inp(Signal.GROUND).future == 1
+    r.feed(Signal.GROUND, 200 * S, 1.5, rx=100 * S + 100 * MS)
+    assert r.inp(Signal.GROUND).pre_jump_dropped == 0 and r.inp(Signal.GROUND).future == 2
 
 
 def test_a_reference_waiting_is_paired_by_the_partner_sample_at_its_stamp():
@@ -151,6 +179,12 @@ def test_the_force_queue_stays_in_stamp_order_and_counts_what_finds_no_force():
     assert r.inp(Signal.FORCE).unmatched == 1
     assert r.eng.force_at((10 * S + 400 * MS, 1.0)) == 300.0        # found: not counted
     assert r.inp(Signal.FORCE).unmatched == 1
+    # three queued: the third between the other two goes between them
+    q = Rig().feed(Signal.FORCE, 10 * S, 100.0)
+    for ms in (50, 120, 80):
+        assert q.eng.force_at((10 * S + ms * MS, 1.0)) is WAIT
+    q.feed(Signal.FORCE, 10 * S + 100 * MS, 200.0)
+    assert q.settled == [(10 * S + 50 * MS, 150.0), (10 * S + 80 * MS, 180.0)]
 
 
 def test_a_queued_output_whose_force_never_comes_near_is_settled_with_none_once():
@@ -178,3 +212,20 @@ def test_a_future_stamped_force_does_not_settle_the_outputs_before_it():
     assert r.eng.force_at((25 * S, 1.0)) is WAIT
     r.feed(Signal.FORCE, 25 * S, 700.0, rx=10 * S + 300 * MS)
     assert r.settled[-1] == (25 * S, 700.0)
+    # an output at the stamp of a future-stamped force that came first: settled at once
+    assert r.eng.force_at((20 * S, 1.0)) == 900.0
+
+
+def test_the_offset_ring_holds_the_last_offsets_of_every_pair():
+    """RING + 40 pairs, each reference 5 ms after a wheel sample and 5 ms before the next:
+    every slot of the offsets ring holds 5 ms (the diagnostics' offset statistics read it)."""
+    from tire_traction.estimator.diagnostics import RING
+    r = Rig()
+    for k in range(RING + 41):
+        t = 10 * S + k * 10 * MS
+        r.feed(Signal.WHEEL, t, (2.0, 0.0))
+        if k:
+            r.feed(Signal.GROUND, t - 5 * MS, 1.5)
+    c = r.eng.counters
+    assert len(r.pairs) == RING + 40 and c.off_n == RING
+    assert list(c.offsets) == [0.005] * RING
