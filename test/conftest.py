@@ -4,7 +4,9 @@ Each test that touches ROS gets its own ROS_DOMAIN_ID (:mod:`helpers.dds`: the n
 this pytest-xdist worker's share, so concurrent workers never meet) and localhost-only
 discovery, set before ``rclpy.init(context=...)`` (subprocesses inherit them through
 ``os.environ``).  Tests that start ROS processes without the fixture run in their worker's
-current domain (set for the whole worker at start-up).  rclpy is imported only by those
+current domain (set for the whole worker at start-up).  Every process of the run has the Fast
+DDS profile of helpers/fastdds_tests.xml (announcements every 0.25 s, writer heartbeats every
+50 ms; a caller's ``FASTRTPS_DEFAULT_PROFILES_FILE`` wins).  rclpy is imported only by those
 fixtures: without rclpy the ROS-free tests still run and the ROS ones are skipped.
 """
 import os
@@ -21,6 +23,9 @@ os.environ['ROS_DOMAIN_ID'] = str(_WORKER_DOMAIN.next())
 _DOMAINS = dds.Domains(*dds.worker(), offset=_OFFSET)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
+# Fast DDS: announcements every 0.25 s and writer heartbeats every 50 ms (discovery of a
+# subprocess and the acknowledgement wait took up to 3 s each), for everything it starts
+dds.fast_dds(os.environ)
 
 
 def pytest_report_header(config):

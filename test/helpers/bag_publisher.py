@@ -16,19 +16,14 @@ waits; on a loaded one it slows the publisher to the subscriber's pace.
 """
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
-from dds import fast_acks  # this directory (sys.path[0])
-
-fast_acks(os.environ)      # before rclpy: acknowledgements at 50 ms heartbeats (dds.FAST_ACKS)
-
-import rclpy  # noqa: E402
-from rclpy.duration import Duration  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosbags.highlevel import AnyReader  # noqa: E402
+import rclpy
+from rclpy.duration import Duration
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
 
 LEAD_S = 2.0          # [s of log time] how far the messages may run ahead of the outputs
 STALL_S = 0.5         # [s] no new output this long: LEAD_S more is granted

@@ -24,28 +24,26 @@ from pathlib import Path
 
 FIRST, LAST = 1, 101          # the ids used (Fast DDS/Linux safe range, without 0)
 LOCK_DIR = Path(tempfile.gettempdir()) / 'tire_traction-dds'
-#: the Fast DDS profile of the test processes that wait for their reliable messages to be
-#: acknowledged before they exit (heartbeats every 50 ms instead of 3 s: the wait after the
-#: last message took up to 3 s); see the file
-FAST_ACKS = Path(__file__).resolve().with_name('fastdds_fast_acks.xml')
+#: the Fast DDS profile of every process of the suite (faster participant announcements and
+#: writer heartbeats: discovery and the acknowledgement wait took up to 3 s each); see the file
+FASTDDS_PROFILE = Path(__file__).resolve().with_name('fastdds_tests.xml')
 REPO = Path(__file__).resolve().parents[2]
 
 
-def fast_acks(environ) -> dict:
-    """``environ`` (a mapping) with :data:`FAST_ACKS` as the Fast DDS default profile,
-    unless the caller chose one (``FASTRTPS_DEFAULT_PROFILES_FILE``): set in a process that
-    publishes reliably and waits for the acknowledgements (``tire-traction play``, the
-    helpers' publishers).  ``os.environ`` is changed only when it is the one passed."""
-    environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(FAST_ACKS))
+def fast_dds(environ) -> dict:
+    """``environ`` (a mapping, changed in place) with :data:`FASTDDS_PROFILE` as the Fast DDS
+    default profile, unless the caller chose one (``FASTRTPS_DEFAULT_PROFILES_FILE``):
+    conftest.py sets it in ``os.environ`` for the worker and everything it starts."""
+    environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(FASTDDS_PROFILE))
     return environ
 
 
 def play_env() -> dict:
     """The environment of a ``tire-traction play`` subprocess: this one, this tree first on
-    PYTHONPATH, and :func:`fast_acks`."""
+    PYTHONPATH, and :func:`fast_dds`."""
     env = dict(os.environ)
     env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
-    return fast_acks(env)
+    return fast_dds(env)
 
 
 def worker(environ=os.environ):

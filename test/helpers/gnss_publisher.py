@@ -11,17 +11,12 @@ waits for a subscriber on every topic, publishes in stamp order, waits for the
 acknowledgements, prints the count per topic as JSON."""
 import json
 import math
-import os
 import sys
 import time
 
-from dds import fast_acks  # this directory (sys.path[0])
-
-fast_acks(os.environ)      # before rclpy: acknowledgements at 50 ms heartbeats (dds.FAST_ACKS)
-
-import rclpy  # noqa: E402
-from rclpy.duration import Duration  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+import rclpy
+from rclpy.duration import Duration
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 S = 1_000_000_000
 T0 = 1_700_000_000 * S

@@ -8,15 +8,10 @@ system clock, waits for them to be acknowledged and prints what it sent as JSON:
 Exit 1 (and a line on stderr) when no subscriber matched within TIMEOUT_S (default 60).
 """
 import json
-import os
 import sys
 import time
 
 T0 = time.monotonic()
-
-from dds import fast_acks  # noqa: E402  (this directory: sys.path[0])
-
-fast_acks(os.environ)      # before rclpy: acknowledgements at 50 ms heartbeats (dds.FAST_ACKS)
 
 import rclpy  # noqa: E402
 from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
