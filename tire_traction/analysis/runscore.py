@@ -86,12 +86,11 @@ def node_value(opts, name: str):
     """The node parameter ``name`` as the node reads it from ``opts.params`` (a node params
     file, checked as the node checks it: ParameterError naming the parameter, file and line;
     none: the node's default)."""
-    from ..config import NODE_NAME, NODE_PARAMETERS, load_params_file
-    from ..config.params_file import NODE_FILE_NAMES, node_parameters_from_file
+    from ..config import NODE_PARAMETERS
+    from ..config.params_file import checked_file_values
     path = getattr(opts, 'params', None)
     if path:
-        node_parameters_from_file(path)         # the node's check of the whole file
-        found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+        found = checked_file_values(path)
         if name in found:
             return found[name]
     return NODE_PARAMETERS[name].default

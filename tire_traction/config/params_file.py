@@ -26,7 +26,8 @@ from .vehicle import VEHICLE_PARAMETERS
 
 __all__ = ["flatten", "load_params_file", "model_parameters_from_file", "read_params_yaml",
            "ROS_STANDARD_PARAMETERS", "vehicle_parameters_from_file", "NODE_FILE_NAMES",
-           "identify_parameters_from_file", "node_parameters_from_file"]
+           "identify_parameters_from_file", "node_parameters_from_file",
+           "checked_file_values"]
 
 #: parameters every rclpy node has (accepted in a node params file)
 ROS_STANDARD_PARAMETERS = tuple(ROS_PARAMETERS)
@@ -109,9 +110,10 @@ def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
         raise ParameterError(f"{exc}{where}", exc.name) from None
 
 
-def _checked(path: str | Path) -> dict[str, Any]:
+def checked_file_values(path: str | Path) -> dict[str, Any]:
     """Every value a params file sets, as written (the readers below keep their types), once
-    the whole file passed the node's check (:func:`node_parameters_from_file`)."""
+    the whole file passed the node's check (:func:`node_parameters_from_file`): what every
+    command's ``--params`` reader starts from."""
     node_parameters_from_file(path)
     return load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
 
@@ -124,18 +126,18 @@ def model_parameters_from_file(path: str | Path) -> dict[str, Any]:
     error naming it and its line.  The whole file is checked as the node checks it
     (:func:`node_parameters_from_file`), so a file the node refuses is refused here too.
     Used by ``tire-traction model|replay|calibrate --params``."""
-    return {k: v for k, v in _checked(path).items() if k in PARAMETERS}
+    return {k: v for k, v in checked_file_values(path).items() if k in PARAMETERS}
 
 
 def vehicle_parameters_from_file(path: str | Path) -> dict[str, Any]:
     """The vehicle parameters (``vehicle.*``, ``axle.*``; :mod:`.vehicle`) a params file
     sets, as written, once the file passed the node's check (pass them to
     ``validate_vehicle``); the file is checked as by :func:`model_parameters_from_file`."""
-    return {k: v for k, v in _checked(path).items() if k in VEHICLE_PARAMETERS}
+    return {k: v for k, v in checked_file_values(path).items() if k in VEHICLE_PARAMETERS}
 
 
 def identify_parameters_from_file(path: str | Path) -> dict[str, Any]:
     """The ``identify.*`` / ``advice.*`` values (:mod:`.identify`) a params file sets, as
     written, once the file passed the node's check (pass them to ``identify_settings``);
     the file is checked as by :func:`model_parameters_from_file`."""
-    return {k: v for k, v in _checked(path).items() if k in IDENTIFY_PARAMETERS}
+    return {k: v for k, v in checked_file_values(path).items() if k in IDENTIFY_PARAMETERS}
