@@ -7,9 +7,9 @@ import random
 import pytest
 
 from helpers import cdr
+from helpers.core_run import CoreRun
 from tire_traction.analysis.slip import slip_ratio
 from tire_traction.config import build_model, defaults
-from tire_traction.estimator.core import EstimatorCore
 from tire_traction.estimator.outputs import LEVEL_OK, LEVEL_WARN
 
 S = 1_000_000_000
@@ -18,26 +18,12 @@ KEYS = ('slip', 'predicted_net_traction', 'predicted_efficiency', 'measured_net_
         'measured_efficiency')
 
 
-class Run:
-    """A core and what it emitted: ``out[key]`` = [(stamp_ns, receipt_ns, *values)]."""
+class Run(CoreRun):
+    """A core and what it emitted (:class:`helpers.core_run.CoreRun`); events
+    (kind, bytes, receipt_ns)."""
 
     def __init__(self, **params):
-        self.out = {k: [] for k in KEYS}
-        self.now = [0.0]
-        self.core = EstimatorCore(params, {k: self._sink(k) for k in KEYS},
-                                  clock=lambda: self.now[0])
-
-    def _sink(self, key):
-        lst = self.out[key]
-        return lambda *a: lst.append(a)
-
-    def feed(self, events):
-        """events: (kind, bytes, receipt_ns), kind 'w' | 'g' | 'f'."""
-        handler = {'w': self.core.wheel, 'g': self.core.ground, 'f': self.core.force}
-        for kind, data, rx in events:
-            self.now[0] = rx / 1e9
-            handler[kind](data, rx)
-        return self
+        super().__init__(params, KEYS)
 
     def by_stamp(self, key, i=2):
         return {a[0]: a[i] for a in self.out[key]}

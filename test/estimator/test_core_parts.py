@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from helpers import cdr
+from helpers.core_run import CoreRun
 from tire_traction.config import VEHICLE_KINDS, build_model, defaults, validate
 from tire_traction.estimator.core import EstimatorCore
 from tire_traction.estimator.emitters import Emitters
@@ -25,22 +26,11 @@ KEYS = ('slip', 'predicted_net_traction', 'predicted_efficiency', 'measured_net_
 NAV_SAT_FIX = 'sensor_msgs/msg/NavSatFix'
 
 
-class Run:
+class Run(CoreRun):
     """A core and what it emitted (``out[key]``: the emitted tuples), fed with events."""
 
     def __init__(self, **params):
-        self.out = {k: [] for k in KEYS}
-        self.clock_s = 0.0
-        emit = {k: (lambda lst: lambda *a: lst.append(a))(self.out[k]) for k in KEYS}
-        self.core = EstimatorCore(params, emit, clock=lambda: self.clock_s)
-
-    def feed(self, evs):
-        c = self.core
-        h = {'w': c.wheel, 'g': c.ground, 'f': c.force, 'p': c.position}
-        for kind, data, rx in evs:
-            self.clock_s = rx / 1e9
-            h[kind](data, rx)
-        return self
+        super().__init__(params, KEYS)
 
 
 def omega_of(ts):

@@ -17,9 +17,9 @@ order.
 import pytest
 
 from helpers import cdr
+from helpers.core_run import CoreRun
 from helpers.runs import S, run_arrays
 from tire_traction.config import defaults
-from tire_traction.estimator.core import EstimatorCore
 from tire_traction.estimator.outputs import LEVEL_STALE, OUTPUTS
 
 T0 = 1_700_000_000 * S
@@ -48,25 +48,14 @@ def synthetic(passes, turn_s=4.0, force_noise=50.0):
     return out, a
 
 
-class Run:
+class Run(CoreRun):
     """A core fed in stamp order (receipt = stamp + 1 ms) with the caller's clock held."""
 
     def __init__(self, **extra):
-        p = dict(defaults())
-        p.update(extra)
-        self.out = {k: [] for k in OUTPUTS}
-        self.core = EstimatorCore(p, {k: self._sink(k) for k in OUTPUTS},
-                                  clock=lambda: CLOCK)
-
-    def _sink(self, key):
-        lst = self.out[key]
-        return lambda *a: lst.append(a)
+        super().__init__({**defaults(), **extra}, OUTPUTS, clock_s=CLOCK)
 
     def feed(self, msgs):
-        h = {'w': self.core.wheel, 'g': self.core.ground, 'f': self.core.force}
-        for kind, data, t in msgs:
-            h[kind](data, t + LATENCY)
-        return self
+        return super().feed(msgs, LATENCY)
 
     def status(self, name, now=CLOCK):
         return {s.name: s for s in self.core.statuses(now)}[name]

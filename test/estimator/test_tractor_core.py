@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from helpers import cdr
+from helpers.core_run import CoreRun
 from tire_traction.config import build_tractor, defaults
 from tire_traction.errors import ConfigurationError
-from tire_traction.estimator.core import EstimatorCore
 from tire_traction.estimator.outputs import OUTPUTS, outputs_for
 
 S = 1_000_000_000
@@ -26,23 +26,9 @@ VEHICLE = {'vehicle.kind': 'tractor', 'vehicle.wheelbase_m': 2.5, 'vehicle.hitch
            'axle.rear.joints': ['rear_left', 'rear_right'], 'axle.rear.rolling_radius_m': RR}
 
 
-class Run:
+class Run(CoreRun):
     def __init__(self, **params):
-        self.out = {k: [] for k in OUTPUTS}
-        self.now = [0.0]
-        self.core = EstimatorCore(params, {k: self._sink(k) for k in OUTPUTS},
-                                  clock=lambda: self.now[0])
-
-    def _sink(self, key):
-        lst = self.out[key]
-        return lambda *a: lst.append(a)
-
-    def feed(self, events):
-        h = {'w': self.core.wheel, 'g': self.core.ground, 'f': self.core.force}
-        for kind, data, rx in events:
-            self.now[0] = rx / 1e9
-            h[kind](data, rx)
-        return self
+        super().__init__(params, OUTPUTS)
 
     def values(self, key):
         return [a[2:] for a in self.out[key]]
