@@ -86,14 +86,17 @@ def node_value(opts, name: str):
     """The node parameter ``name`` as the node reads it from ``opts.params`` (a node params
     file, checked as the node checks it: ParameterError naming the parameter, file and line;
     none: the node's default)."""
+    return _node_values(opts)(name)
+
+
+def _node_values(opts):
+    """``value(name)``: the node parameter as :func:`node_value` gives it, the params file
+    read and checked once for all the names asked."""
     from ..config import NODE_PARAMETERS
     from ..config.params_file import checked_file_values
     path = getattr(opts, 'params', None)
-    if path:
-        found = checked_file_values(path)
-        if name in found:
-            return found[name]
-    return NODE_PARAMETERS[name].default
+    found = checked_file_values(path) if path else {}
+    return lambda name: found[name] if name in found else NODE_PARAMETERS[name].default
 
 
 def run_topics(opts):
@@ -104,10 +107,11 @@ def run_topics(opts):
     (``wheel_speed_topic``, ``ground_speed_topic``, ``drawbar_force_topic``,
     ``wheel_joint``; docs/field.md), else the node's defaults."""
     from .runs import RunTopics
+    value = _node_values(opts)
 
     def pick(v, name):
-        return v if v is not None else str(node_value(opts, name))
-    joint = opts.joint if opts.joint is not None else (node_value(opts, 'wheel_joint') or None)
+        return v if v is not None else str(value(name))
+    joint = opts.joint if opts.joint is not None else (value('wheel_joint') or None)
     return RunTopics.make(pick(opts.wheel_topic, 'wheel_speed_topic'),
                           pick(opts.ground_speed_topic, 'ground_speed_topic'),
                           pick(opts.force_topic, 'drawbar_force_topic'), joint, opts.namespace)

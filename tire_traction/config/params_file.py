@@ -100,10 +100,15 @@ def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
     :class:`ParameterError` naming the parameter and, as the node's does, where its value is
     (``(params file F line N)``).  ``tire-traction estimate`` and ``map`` read their
     ``--params`` with it."""
+    return _node_check(path, load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES))
+
+
+def _node_check(path: str | Path, found: dict[str, Any]) -> dict[str, Any]:
+    """``found`` (the values of params file ``path``) checked as the node checks them, in
+    their canonical types; the refusal with the file and line."""
     from .catalog import validate_parameters
-    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
     try:
-        return validate_parameters(found)
+        return validate_parameters(dict(found))
     except ParameterError as exc:
         line = parameter_line(path, exc.name, f"/{NODE_NAME}") if exc.name else None
         where = f" (params file {path} line {line})" if line is not None else ""
@@ -113,9 +118,10 @@ def node_parameters_from_file(path: str | Path) -> dict[str, Any]:
 def checked_file_values(path: str | Path) -> dict[str, Any]:
     """Every value a params file sets, as written (the readers below keep their types), once
     the whole file passed the node's check (:func:`node_parameters_from_file`): what every
-    command's ``--params`` reader starts from."""
-    node_parameters_from_file(path)
-    return load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    command's ``--params`` reader starts from.  The file is read once."""
+    found = load_params_file(path, NODE_NAME, known=NODE_FILE_NAMES)
+    _node_check(path, found)
+    return found
 
 
 def model_parameters_from_file(path: str | Path) -> dict[str, Any]:
